@@ -1,0 +1,425 @@
+"""The instance: a frozen, validated description of one warehouse problem (SPEC §2-3).
+
+Files are read in stages: parse the TOML, check every field and fill the defaults (the
+defaults live in one place, the field defaults of :class:`Instance`), then build the
+``Instance``, whose constructor checks the rules that need the grid (free, reachable and
+servable cells). Every failure is an :class:`~mrta.errors.InstanceError` naming the file,
+the field and the rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mrta.errors import InstanceError
+from mrta.grid import Grid, ShortestPaths, shortest_paths
+from mrta.movingai import read_map
+
+CONFLICT_KINDS = ("vertex", "swap")
+
+
+@dataclass(frozen=True, slots=True)
+class Instance:
+    """One problem: grid, depot, tasks, robots, motion and collision rules.
+
+    Cells are 0-based (``r * width + c``); files use serial numbers (``cell + 1``).
+    The field defaults are the paper's case study and the only defaults in mrta.
+    """
+
+    name: str
+    width: int
+    height: int
+    blocked: tuple[int, ...]
+    depot: int
+    tasks: tuple[int, ...]
+    robots: int
+    battery: int
+    description: str = ""
+    connectivity: int = 8
+    service_time: int = 2
+    fixed_cost: float = 60.0
+    distance_cost: float = 2.0
+    allow_wait: bool = False
+    conflicts: tuple[str, ...] = ("vertex",)
+    penalty: float = 0.6
+    _cache: dict[str, Any] = field(init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_cache", {})
+        _check_values(self)
+        _check_cells(self)
+        _check_servable(self)
+
+    # -- derived data, computed once per instance --------------------------------------
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.tasks)
+
+    @property
+    def points(self) -> np.ndarray:
+        """The depot followed by the tasks: the paper's points 0, 1..n."""
+        return np.array((self.depot, *self.tasks), dtype=np.int64)
+
+    @property
+    def grid(self) -> Grid:
+        if "grid" not in self._cache:
+            free = np.ones(self.width * self.height, dtype=bool)
+            free[list(self.blocked)] = False
+            free.flags.writeable = False
+            self._cache["grid"] = Grid(self.width, self.height, free, self.connectivity)
+        grid: Grid = self._cache["grid"]
+        return grid
+
+    @property
+    def paths(self) -> ShortestPaths:
+        """Shortest distances and paths from the depot and each task (depot not passable)."""
+        if "paths" not in self._cache:
+            self._cache["paths"] = shortest_paths(self.grid, self.points)
+        sp: ShortestPaths = self._cache["paths"]
+        return sp
+
+    @property
+    def swap_conflicts(self) -> bool:
+        return "swap" in self.conflicts
+
+    @property
+    def vertex_conflicts(self) -> bool:
+        return "vertex" in self.conflicts
+
+    def serial(self, cell: int) -> int:
+        """The paper's serial number of a 0-based cell."""
+        return int(cell) + 1
+
+    def robots_lower_bound(self) -> int:
+        """A simple lower bound on the robots any feasible solution uses.
+
+        A robot serving m tasks enters each task cell by a move and stays s steps there, and
+        makes one more move back onto the depot: its route takes at least m(s+1)+1 steps.
+        Tasks that cannot share a route (depot-i-j-depot or depot-j-i-depot, with service,
+        exceeds the battery) need a robot each, so a set of pairwise incompatible tasks found
+        greedily bounds the count too.
+        """
+        n, s, b = self.n_tasks, self.service_time, self.battery
+        by_time = math.ceil(n * (s + 1) / max(b - 1, 1))
+        d = self.paths.matrix
+        clique: list[int] = []
+        order = sorted(range(1, n + 1), key=lambda i: -(d[0, i] + d[i, 0]))
+        for i in order:
+            if all(_pair_time(d, i, j, s) > b for j in clique):
+                clique.append(i)
+        return max(1, by_time, len(clique))
+
+    def content_hash(self) -> str:
+        """A hash of everything that defines the problem (not of the file's layout)."""
+        return hashlib.sha256(self.to_toml().encode()).hexdigest()[:16]
+
+    # -- writing -----------------------------------------------------------------------
+
+    def to_toml(self) -> str:
+        """The instance as TOML; ``read_instance`` of it gives an equal instance."""
+
+        def s(text: str) -> str:
+            return json.dumps(text, ensure_ascii=False)
+
+        def num(x: float) -> str:
+            return repr(float(x))
+
+        lines = [f"name = {s(self.name)}", f"description = {s(self.description)}", "",
+                 "[grid]", f"width = {self.width}", f"height = {self.height}",
+                 f"connectivity = {self.connectivity}"]
+        if self.blocked:
+            free = self.grid.free.reshape(self.height, self.width)
+            lines.append("rows = [")
+            lines += [f'  "{"".join("." if f else "@" for f in row)}",' for row in free]
+            lines.append("]")
+        else:
+            lines.append("blocked = []")
+        serials = ", ".join(str(self.serial(t)) for t in self.tasks)
+        conflicts = ", ".join(s(c) for c in self.conflicts)
+        lines += [
+            "", "[depot]", f"cell = {self.serial(self.depot)}",
+            "", "[tasks]", f"cells = [{serials}]", f"service_time = {self.service_time}",
+            "", "[robots]", f"count = {self.robots}", f"battery = {self.battery}",
+            f"fixed_cost = {num(self.fixed_cost)}", f"distance_cost = {num(self.distance_cost)}",
+            "", "[motion]", f"allow_wait = {'true' if self.allow_wait else 'false'}",
+            "", "[collisions]", f"conflicts = [{conflicts}]", f"penalty = {num(self.penalty)}",
+        ]
+        return "\n".join(lines) + "\n"
+
+    def write(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_toml(), encoding="utf-8")
+
+
+def _pair_time(d: np.ndarray, i: int, j: int, s: int) -> int:
+    """Shortest time of a route serving exactly tasks i and j (points), in the better order."""
+    return int(min(d[0, i] + d[i, j] + d[j, 0], d[0, j] + d[j, i] + d[i, 0]) + 2 * s)
+
+
+# -- checks shared by files and code that builds instances directly --------------------
+
+
+def _is_int(x: object) -> bool:
+    return isinstance(x, int | np.integer) and not isinstance(x, bool)
+
+
+def _is_number(x: object) -> bool:
+    return (_is_int(x) or isinstance(x, float | np.floating)) and not isinstance(x, bool)
+
+
+def _check_values(inst: Instance) -> None:
+    def need(ok: bool, fld: str, rule: str) -> None:
+        if not ok:
+            raise InstanceError(rule, field=fld)
+
+    need(isinstance(inst.name, str) and inst.name != "", "name", "expected a non-empty string")
+    need(isinstance(inst.description, str), "description", "expected a string")
+    for fld, value in (("grid.width", inst.width), ("grid.height", inst.height),
+                       ("robots.count", inst.robots), ("robots.battery", inst.battery)):
+        need(_is_int(value) and value > 0, fld, f"expected a positive integer, got {value!r}")
+    need(inst.connectivity in (4, 8) and _is_int(inst.connectivity), "grid.connectivity",
+         f"expected 4 or 8, got {inst.connectivity!r}")
+    need(_is_int(inst.service_time) and inst.service_time >= 0, "tasks.service_time",
+         f"expected a non-negative integer, got {inst.service_time!r}")
+    for fld, number in (("robots.fixed_cost", inst.fixed_cost),
+                        ("robots.distance_cost", inst.distance_cost),
+                        ("collisions.penalty", inst.penalty)):
+        need(_is_number(number) and math.isfinite(number) and number >= 0, fld,
+             f"expected a finite non-negative number, got {number!r}")
+    need(isinstance(inst.allow_wait, bool), "motion.allow_wait",
+         f"expected true or false, got {inst.allow_wait!r}")
+    for c in inst.conflicts:
+        need(c in CONFLICT_KINDS, "collisions.conflicts",
+             f"unknown conflict kind {c!r}: expected a list drawn from {list(CONFLICT_KINDS)}")
+    need(len(set(inst.conflicts)) == len(inst.conflicts), "collisions.conflicts",
+         "a conflict kind is listed twice")
+    need(len(inst.tasks) > 0, "tasks.cells", "expected at least one task")
+
+
+def _check_cells(inst: Instance) -> None:
+    size = inst.width * inst.height
+    for k, cell in enumerate(inst.blocked):
+        if not (_is_int(cell) and 0 <= cell < size):
+            raise InstanceError(f"cell {cell!r} is outside the {inst.width}x{inst.height} grid",
+                                field=f"grid.blocked[{k}]")
+    blocked = set(inst.blocked)
+
+    def check(cell: int, fld: str) -> None:
+        if not (_is_int(cell) and 0 <= cell < size):
+            raise InstanceError(f"cell {cell!r} is outside the {inst.width}x{inst.height} grid",
+                                field=fld)
+        if cell in blocked:
+            raise InstanceError(f"cell {cell + 1} (serial) is blocked; it must be free",
+                                field=fld)
+
+    check(inst.depot, "depot.cell")
+    seen: dict[int, int] = {}
+    for k, cell in enumerate(inst.tasks):
+        check(cell, f"tasks.cells[{k}]")
+        if cell == inst.depot:
+            raise InstanceError(f"cell {cell + 1} is the depot; a task must be another cell",
+                                field=f"tasks.cells[{k}]")
+        if cell in seen:
+            raise InstanceError(f"cell {cell + 1} is listed twice (also at index {seen[cell]})",
+                                field=f"tasks.cells[{k}]")
+        seen[cell] = k
+
+
+def _check_servable(inst: Instance) -> None:
+    d = inst.paths.matrix
+    for k, cell in enumerate(inst.tasks, start=1):
+        if d[0, k] < 0:
+            raise InstanceError(f"task cell {cell + 1} cannot be reached from the depot "
+                                f"{inst.depot + 1}", field=f"tasks.cells[{k - 1}]")
+        need = int(d[0, k] + inst.service_time + d[k, 0])
+        if need > inst.battery:
+            raise InstanceError(
+                f"task cell {cell + 1} cannot be served and returned within the battery: "
+                f"it needs {need} steps (out {d[0, k]}, service {inst.service_time}, back "
+                f"{d[k, 0]}) but robots.battery is {inst.battery}", field=f"tasks.cells[{k - 1}]")
+    lb = inst.robots_lower_bound()
+    if lb > inst.robots:
+        raise InstanceError(f"at least {lb} robots are needed to serve every task within the "
+                            f"battery, but only {inst.robots} are available", field="robots.count")
+
+
+# -- reading ---------------------------------------------------------------------------
+
+_SECTIONS: dict[str, dict[str, str]] = {
+    # section -> {key: Instance field}; "" is the top level
+    "": {"name": "name", "description": "description"},
+    "grid": {"width": "width", "height": "height", "connectivity": "connectivity",
+             "blocked": "", "rows": "", "map": ""},
+    "depot": {"cell": "depot"},
+    "tasks": {"cells": "tasks", "service_time": "service_time"},
+    "robots": {"count": "robots", "battery": "battery", "fixed_cost": "fixed_cost",
+               "distance_cost": "distance_cost"},
+    "motion": {"allow_wait": "allow_wait"},
+    "collisions": {"conflicts": "conflicts", "penalty": "penalty"},
+}
+_REQUIRED_SECTIONS = ("grid", "depot", "tasks", "robots")
+_REQUIRED_KEYS = {"depot": ("cell",), "tasks": ("cells",), "robots": ("count", "battery")}
+_TYPES: dict[str, tuple[str, Any]] = {
+    "name": ("a string", str), "description": ("a string", str),
+    "width": ("an integer", int), "height": ("an integer", int),
+    "connectivity": ("an integer", int), "service_time": ("an integer", int),
+    "robots": ("an integer", int), "battery": ("an integer", int),
+    "fixed_cost": ("a number", (int, float)), "distance_cost": ("a number", (int, float)),
+    "penalty": ("a number", (int, float)), "allow_wait": ("true or false", bool),
+}
+
+
+def read_instance(path: str | Path) -> Instance:
+    """Read and validate an instance file (SPEC §3).
+
+    Raises
+    ------
+    InstanceError
+        naming the file, the field and the rule broken.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InstanceError("file does not exist", file=str(path)) from None
+    except OSError as exc:
+        raise InstanceError(f"cannot be read: {exc.strerror}", file=str(path)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InstanceError("not a UTF-8 text file", file=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InstanceError(f"not valid TOML: {exc}", file=str(path)) from None
+    try:
+        return instance_from_dict(data, base_dir=path.parent, default_name=path.stem)
+    except InstanceError as exc:
+        raise exc.in_file(str(path)) from None
+
+
+def instance_from_dict(data: dict[str, Any], *, base_dir: Path | None = None,
+                       default_name: str = "instance") -> Instance:
+    """Build an ``Instance`` from parsed TOML (the stages of ``read_instance`` after parsing)."""
+    values: dict[str, Any] = {}
+    for key in data:
+        if key not in _SECTIONS[""] and key not in _SECTIONS:
+            raise InstanceError(f"unknown field; expected one of "
+                                f"{sorted(set(_SECTIONS) - {''} | set(_SECTIONS['']))}", field=key)
+    for section in _REQUIRED_SECTIONS:
+        if section not in data:
+            raise InstanceError("missing section", field=f"[{section}]")
+    for section, keys in _SECTIONS.items():
+        table = data if section == "" else data.get(section, {})
+        if section and not isinstance(table, dict):
+            raise InstanceError("expected a table", field=section)
+        for key, value in table.items():
+            if section == "" and key in _SECTIONS:
+                continue
+            fld = f"{section}.{key}" if section else key
+            if key not in keys:
+                raise InstanceError(f"unknown field; expected one of {sorted(keys)}", field=fld)
+            target = keys[key]
+            if target in _TYPES:
+                what, typ = _TYPES[target]
+                if not isinstance(value, typ) or (typ is not bool and isinstance(value, bool)):
+                    raise InstanceError(f"expected {what}, got {value!r}", field=fld)
+                values[target] = float(value) if what == "a number" else value
+        for key in _REQUIRED_KEYS.get(section, ()):
+            if key not in table:
+                raise InstanceError("missing field", field=f"{section}.{key}")
+    grid = data["grid"]
+    width, height, blocked = _read_obstacles(grid, values, base_dir or Path("."))
+    values["width"], values["height"], values["blocked"] = width, height, blocked
+    values["depot"] = _read_cell(data["depot"]["cell"], width, height, "depot.cell")
+    cells = data["tasks"]["cells"]
+    if not isinstance(cells, list):
+        raise InstanceError(f"expected a list of cells, got {cells!r}", field="tasks.cells")
+    values["tasks"] = tuple(_read_cell(c, width, height, f"tasks.cells[{k}]")
+                            for k, c in enumerate(cells))
+    if "collisions" in data and "conflicts" in data["collisions"]:
+        conflicts = data["collisions"]["conflicts"]
+        if not (isinstance(conflicts, list) and all(isinstance(c, str) for c in conflicts)):
+            raise InstanceError(f"expected a list of strings, got {conflicts!r}",
+                                field="collisions.conflicts")
+        values["conflicts"] = tuple(conflicts)
+    values.setdefault("name", default_name)
+    return Instance(**values)
+
+
+def _read_obstacles(grid: dict[str, Any], values: dict[str, Any],
+                    base_dir: Path) -> tuple[int, int, tuple[int, ...]]:
+    forms = [k for k in ("blocked", "rows", "map") if k in grid]
+    if len(forms) != 1:
+        raise InstanceError(f"exactly one of blocked, rows, map must give the obstacles; "
+                            f"found {forms or 'none'}", field="grid")
+    form = forms[0]
+    if form == "blocked":
+        for key in ("width", "height"):
+            if key not in values:
+                raise InstanceError("missing field (required with grid.blocked)",
+                                    field=f"grid.{key}")
+        w, h = values["width"], values["height"]
+        if not (w > 0 and h > 0):
+            raise InstanceError(f"expected a positive grid size, got {w}x{h}",
+                                field="grid.width" if w <= 0 else "grid.height")
+        items = grid["blocked"]
+        if not isinstance(items, list):
+            raise InstanceError(f"expected a list of cells, got {items!r}", field="grid.blocked")
+        blocked = {_read_cell(c, w, h, f"grid.blocked[{k}]") for k, c in enumerate(items)}
+        return w, h, tuple(sorted(blocked))
+    if form == "rows":
+        rows = grid["rows"]
+        if not (isinstance(rows, list) and rows and all(isinstance(r, str) for r in rows)):
+            raise InstanceError("expected a non-empty list of strings", field="grid.rows")
+        lengths = {len(r) for r in rows}
+        if len(lengths) != 1:
+            k = next(k for k, r in enumerate(rows) if len(r) != len(rows[0]))
+            raise InstanceError(f"rows must have equal length: row 0 has {len(rows[0])} "
+                                f"characters, row {k} has {len(rows[k])}", field="grid.rows")
+        for k, r in enumerate(rows):
+            bad = set(r) - {".", "@"}
+            if bad:
+                raise InstanceError(f"row {k} has {sorted(bad)}; use '.' (free) and '@' "
+                                    "(blocked)", field="grid.rows")
+        free = np.array([[ch == "." for ch in r] for r in rows], dtype=bool)
+    else:
+        ref = grid["map"]
+        if not isinstance(ref, str):
+            raise InstanceError(f"expected a path string, got {ref!r}", field="grid.map")
+        free = read_map(base_dir / ref)
+    h, w = free.shape
+    for key, size in (("width", w), ("height", h)):
+        if key in values and values[key] != size:
+            raise InstanceError(f"says {values[key]} but the {form} give {size}",
+                                field=f"grid.{key}")
+    return w, h, tuple(int(c) for c in np.flatnonzero(~free.ravel()))
+
+
+def _read_cell(value: Any, width: int, height: int, fld: str) -> int:
+    """A cell given as a serial number (1-based) or an ``[r, c]`` pair, as a 0-based cell."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 1 <= value <= width * height:
+            raise InstanceError(f"serial number {value} is outside the {width}x{height} grid "
+                                f"(expected 1..{width * height})", field=fld)
+        return value - 1
+    if (isinstance(value, list) and len(value) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+        r, c = value
+        if not (0 <= r < height and 0 <= c < width):
+            raise InstanceError(f"[r, c] = {value} is outside the {width}x{height} grid "
+                                f"(rows 0..{height - 1}, columns 0..{width - 1})", field=fld)
+        return int(r * width + c)
+    raise InstanceError(f"expected a serial number or an [r, c] pair, got {value!r}", field=fld)
+
+
+def replace(instance: Instance, **changes: Any) -> Instance:
+    """A validated variant of an instance (``dataclasses.replace``, re-checked)."""
+    return dataclasses.replace(instance, **changes)

@@ -1,0 +1,167 @@
+"""Solutions: each used robot's tasks and path, plus how they were found (SPEC §4).
+
+In memory, cells are 0-based; the JSON file uses the paper's serial numbers.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mrta.errors import SolutionError
+
+
+class Status(enum.StrEnum):
+    """What a solver can say of its answer, whatever solver it is."""
+
+    OPTIMAL = "optimal"  # proven within the solver's gap tolerance
+    FEASIBLE = "feasible"  # a checked solution, no proof
+    INFEASIBLE = "infeasible"  # proven: no feasible solution exists
+    NO_SOLUTION = "no_solution"  # a limit was hit before any feasible solution
+    ERROR = "error"
+
+    @property
+    def has_solution(self) -> bool:
+        return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+
+@dataclass(frozen=True, slots=True)
+class Route:
+    """One used robot: the tasks it serves in order, and its cell at every time step."""
+
+    tasks: tuple[int, ...]
+    path: tuple[int, ...]
+
+
+@dataclass(slots=True)
+class Solution:
+    """A plan and how it was found; the in-memory form of a solution file.
+
+    ``objective``, ``robots_used``, ``distance`` and ``collisions`` are the solver's claims;
+    :func:`mrta.validate` recomputes them from the paths. ``stats`` holds method-specific
+    figures (written to the file), ``history`` the best and mean cost per generation of a
+    genetic algorithm (not written).
+    """
+
+    instance: str
+    method: str
+    status: Status
+    routes: list[Route] = field(default_factory=list)
+    objective: float | None = None
+    bound: float | None = None
+    seed: int | None = None
+    robots_used: int | None = None
+    distance: int | None = None
+    collisions: int | None = None
+    runtime_s: float | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+    history: list[tuple[float, float]] = field(default_factory=list)
+
+    @property
+    def gap(self) -> float | None:
+        """``(objective - bound) / objective`` against this solution's own bound."""
+        if self.objective is None or self.bound is None or self.objective == 0:
+            return None
+        return max(0.0, (self.objective - self.bound) / abs(self.objective))
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "instance": self.instance, "method": self.method, "seed": self.seed,
+            "status": str(self.status), "objective": self.objective, "bound": self.bound,
+            "robots_used": self.robots_used, "distance": self.distance,
+            "collisions": self.collisions, "runtime_s": self.runtime_s,
+            "routes": [{"tasks": [c + 1 for c in r.tasks], "path": [c + 1 for c in r.path]}
+                       for r in self.routes],
+        }
+        if self.stats:
+            d["stats"] = self.stats
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1, default=_json_default) + "\n"
+
+    def write(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_json(), encoding="utf-8")
+
+
+def _json_default(x: Any) -> Any:
+    if hasattr(x, "item"):  # numpy scalars
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def read_solution(path: str | Path) -> Solution:
+    """Read a solution file; raises :class:`SolutionError` naming the file and the field."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SolutionError(f"{path}: file does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SolutionError(f"{path}: cannot be read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise SolutionError(f"{path}: not valid JSON: {exc}") from None
+    try:
+        return solution_from_dict(data)
+    except SolutionError as exc:
+        raise SolutionError(f"{path}: {exc}") from None
+
+
+def solution_from_dict(data: Any) -> Solution:
+    if not isinstance(data, dict):
+        raise SolutionError("expected a JSON object")
+    known = {"instance", "method", "seed", "status", "objective", "bound", "robots_used",
+             "distance", "collisions", "runtime_s", "routes", "stats"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise SolutionError(f"{unknown[0]}: unknown field; expected one of {sorted(known)}")
+    for key in ("routes", "status"):
+        if key not in data:
+            raise SolutionError(f"{key}: missing field")
+    try:
+        status = Status(data["status"])
+    except ValueError:
+        raise SolutionError(f"status: expected one of {[str(s) for s in Status]}, "
+                            f"got {data['status']!r}") from None
+
+    def opt(key: str, kind: type | tuple[type, ...]) -> Any:
+        v = data.get(key)
+        if v is not None and (not isinstance(v, kind) or isinstance(v, bool)):
+            raise SolutionError(f"{key}: expected {getattr(kind, '__name__', 'a number')} "
+                                f"or null, got {v!r}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SolutionError(f"{key}: expected a finite number, got {v!r}")
+        return v
+
+    routes_raw = data["routes"]
+    if not isinstance(routes_raw, list):
+        raise SolutionError("routes: expected a list")
+    routes = []
+    for k, r in enumerate(routes_raw):
+        if not isinstance(r, dict) or set(r) != {"tasks", "path"}:
+            raise SolutionError(f"routes[{k}]: expected an object with 'tasks' and 'path'")
+        for key in ("tasks", "path"):
+            seq = r[key]
+            if not (isinstance(seq, list) and all(
+                    isinstance(c, int) and not isinstance(c, bool) for c in seq)):
+                raise SolutionError(f"routes[{k}].{key}: expected a list of serial numbers")
+        routes.append(Route(tuple(c - 1 for c in r["tasks"]), tuple(c - 1 for c in r["path"])))
+    stats = data.get("stats") or {}
+    if not isinstance(stats, dict):
+        raise SolutionError("stats: expected an object")
+    number = (int, float)
+    return Solution(
+        instance=str(data.get("instance") or ""), method=str(data.get("method") or ""),
+        status=status, routes=routes, objective=_float(opt("objective", number)),
+        bound=_float(opt("bound", number)), seed=opt("seed", int),
+        robots_used=opt("robots_used", int), distance=opt("distance", int),
+        collisions=opt("collisions", int), runtime_s=_float(opt("runtime_s", number)),
+        stats=stats)
+
+
+def _float(v: Any) -> float | None:
+    return None if v is None else float(v)

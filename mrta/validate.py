@@ -1,0 +1,192 @@
+"""The validator: recomputes a solution's figures from its paths alone and lists every
+broken rule of SPEC §2. Tests, the CLI and the harness all judge solutions with it."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mrta.collisions import count_collisions, positions
+from mrta.instance import Instance
+from mrta.solution import Route, Solution
+
+TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True, slots=True)
+class Violation:
+    """One broken rule: its kind, the route (index) and time step where known, and why."""
+
+    kind: str
+    message: str
+    route: int | None = None
+    t: int | None = None
+
+    def __str__(self) -> str:
+        where = "" if self.route is None else f"route {self.route}" + (
+            "" if self.t is None else f", t={self.t}")
+        return f"[{self.kind}] {where + ': ' if where else ''}{self.message}"
+
+
+@dataclass(frozen=True, slots=True)
+class Report:
+    """What the validator recomputed, and every violation it found."""
+
+    robots_used: int
+    distance: int
+    waits: int
+    vertex_collisions: int
+    swap_collisions: int
+    cost: float
+    return_times: tuple[int, ...]
+    violations: tuple[Violation, ...] = field(default=())
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    @property
+    def collisions(self) -> int:
+        return self.vertex_collisions + self.swap_collisions
+
+    @property
+    def collision_free(self) -> bool:
+        return self.collisions == 0
+
+    def kinds(self) -> set[str]:
+        return {v.kind for v in self.violations}
+
+
+def validate(instance: Instance, solution: Solution) -> Report:
+    """Check ``solution`` against every rule of ``instance`` and recompute its cost."""
+    violations: list[Violation] = []
+    served: Counter[int] = Counter()
+    distance = waits = 0
+    returns = []
+    for k, route in enumerate(solution.routes):
+        moves, route_waits, route_served = _check_route(instance, route, k, violations)
+        distance += moves
+        waits += route_waits
+        served.update(route_served)
+        returns.append(len(route.path) - 1)
+    if len(solution.routes) > instance.robots:
+        violations.append(Violation("too_many_routes", f"{len(solution.routes)} routes but only "
+                                    f"{instance.robots} robots"))
+    for cell in instance.tasks:
+        if served[cell] == 0:
+            violations.append(Violation("missing_task", f"task {cell + 1} is never served"))
+        elif served[cell] > 1:
+            violations.append(Violation("duplicate_task",
+                                        f"task {cell + 1} is served {served[cell]} times"))
+    pos = positions([r.path for r in solution.routes], instance.depot)
+    vertex, swap = count_collisions(pos, instance.depot, instance.conflicts)
+    used = len(solution.routes)
+    cost = (instance.fixed_cost * used + instance.distance_cost * distance
+            + instance.penalty * (vertex + swap))
+    _check_claims(solution, used, distance, vertex + swap, cost, violations)
+    return Report(robots_used=used, distance=distance, waits=waits, vertex_collisions=vertex,
+                  swap_collisions=swap, cost=cost, return_times=tuple(returns),
+                  violations=tuple(violations))
+
+
+def _check_route(inst: Instance, route: Route, k: int,
+                 out: list[Violation]) -> tuple[int, int, list[int]]:
+    """Check one route; returns its moves, waits and the tasks it really serves."""
+    path, depot, grid = route.path, inst.depot, inst.grid
+    size = grid.size
+    if len(path) < 2:
+        out.append(Violation("empty", "a route must leave the depot and return to it", k))
+        return 0, 0, []
+    if path[0] != depot:
+        out.append(Violation("start", f"starts at {path[0] + 1}, not at the depot "
+                             f"{depot + 1}", k, 0))
+    if path[-1] != depot:
+        out.append(Violation("end", f"ends at {path[-1] + 1}, not at the depot {depot + 1}",
+                             k, len(path) - 1))
+    if len(path) - 1 > inst.battery:
+        out.append(Violation("battery", f"returns at t={len(path) - 1}, later than the battery "
+                             f"{inst.battery}", k))
+    for t, c in enumerate(path):
+        if not 0 <= c < size:
+            out.append(Violation("outside", f"cell {c + 1} is outside the grid", k, t))
+            return 0, 0, []
+        if not grid.free[c]:
+            out.append(Violation("blocked", f"cell {c + 1} is blocked", k, t))
+    arr = np.asarray(path)
+    moves = int(np.count_nonzero(arr[1:] != arr[:-1]))
+    for t in range(len(path) - 1):
+        a, b = path[t], path[t + 1]
+        if a != b and not grid.is_move(a, b):
+            out.append(Violation("illegal_move", f"{a + 1} -> {b + 1} is not a legal move "
+                                 f"({grid.connectivity}-connected, no corner cutting)", k, t))
+    # Runs of equal cells: the first is the depot (waiting there before leaving is a wait),
+    # every later depot run before the last cell passes through the depot mid-route.
+    runs: list[tuple[int, int, int]] = []  # (cell, start, length)
+    for t, c in enumerate(path):
+        if runs and runs[-1][0] == c:
+            runs[-1] = (c, runs[-1][1], runs[-1][2] + 1)
+        else:
+            runs.append((c, t, 1))
+    tasks = set(inst.tasks)
+    for cell in route.tasks:
+        if cell not in tasks:
+            out.append(Violation("not_a_task", f"cell {cell + 1} is listed as served but is not "
+                                 "a task", k))
+    order = [c for c in route.tasks if c in tasks]
+    served: list[int] = []
+    waits = 0
+    s = inst.service_time
+    for i, (cell, start, length) in enumerate(runs):
+        stays = length - 1
+        last = i == len(runs) - 1
+        if cell == depot and i > 0:
+            if not last:
+                out.append(Violation("depot_midroute", "passes through the depot mid-route",
+                                     k, start))
+            elif stays:
+                out.append(Violation("end", "stays on the depot after returning; the route ends "
+                                     "when it steps back onto the depot", k, start))
+            continue
+        if len(served) < len(order) and cell == order[len(served)] and stays >= s:
+            served.append(cell)
+            stays -= s
+        if stays and not inst.allow_wait:
+            out.append(Violation("wait", f"waits {stays} step(s) at {cell + 1}; waiting is not "
+                                 "allowed (motion.allow_wait = false)", k, start))
+        waits += stays
+    for cell in order[len(served):]:
+        out.append(Violation("service", f"task {cell + 1} is listed but the path never stays "
+                             f"{s} step(s) there in the listed order", k))
+    if len(set(order)) != len(order):
+        out.append(Violation("duplicate_task", "a task is listed twice in one route", k))
+    return moves, waits, served
+
+
+def _check_claims(sol: Solution, used: int, distance: int, collisions: int, cost: float,
+                  out: list[Violation]) -> None:
+    if sol.objective is not None and abs(sol.objective - cost) > TOLERANCE * max(1.0, abs(cost)):
+        out.append(Violation("objective", f"claims objective {sol.objective:g} but the paths "
+                             f"cost {cost:g}"))
+    for kind, claimed, actual in (("robots_used", sol.robots_used, used),
+                                  ("distance", sol.distance, distance),
+                                  ("collisions", sol.collisions, collisions)):
+        if claimed is not None and claimed != actual:
+            out.append(Violation(kind, f"claims {kind} {claimed} but the paths give {actual}"))
+
+
+def certify(instance: Instance, solution: Solution) -> Solution:
+    """Fill a solver's solution's figures from the validator; raise if it breaks a rule.
+
+    Solvers call this before returning, so no unchecked solution leaves mrta.
+    """
+    report = validate(instance, solution)
+    if not report.feasible:
+        lines = "\n  ".join(str(v) for v in report.violations)
+        raise RuntimeError(f"{solution.method} produced an invalid solution:\n  {lines}")
+    solution.objective = report.cost
+    solution.robots_used = report.robots_used
+    solution.distance = report.distance
+    solution.collisions = report.collisions
+    return solution
