@@ -20,7 +20,7 @@ from scipy.sparse import csgraph, csr_matrix
 # Orthogonal steps first; the diagonal ones follow, each with the two orthogonal cells it passes.
 ORTHOGONAL = ((-1, 0), (1, 0), (0, -1), (0, 1))
 DIAGONAL = ((-1, -1), (-1, 1), (1, -1), (1, 1))
-FLOYD_MAX_CELLS = 1500
+FLOYD_MAX_CELLS = 400
 UNREACHABLE = -1
 
 

@@ -1,0 +1,136 @@
+"""The command line, run as a user runs it: a subprocess, its output and its exit status."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import DATA, PAPER, SMALL, shared_map
+from test_instance import BAD_FILES
+
+
+def mrta(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "mrta", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_help_lists_every_command():
+    out = mrta("--help")
+    assert out.returncode == 0
+    for command in ("info", "check", "generate", "draw"):
+        assert command in out.stdout
+
+
+@pytest.mark.parametrize("command", ["info", "check", "generate", "draw"])
+def test_every_command_has_help(command):
+    out = mrta(command, "--help")
+    assert out.returncode == 0 and "usage: mrta " + command in out.stdout
+
+
+def test_info_prints_grid_depot_tasks_and_distances():
+    out = mrta("info", PAPER)
+    assert out.returncode == 0, out.stderr
+    assert "17 x 17, 289 free cells" in out.stdout
+    assert "depot         264  [15, 8]" in out.stdout
+    assert "robots needed at least 1" in out.stdout
+    assert " D264    0   14   14    9" in out.stdout  # the matrix's first row
+
+
+@pytest.mark.parametrize("name", sorted(BAD_FILES))
+def test_bad_instance_gives_one_line_and_exit_2(name):
+    out = mrta("info", DATA / "bad" / name)
+    assert out.returncode == 2
+    assert out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr
+    assert lines[0].startswith("mrta info: error: ")
+
+
+def write_corridor_solution(path: Path, objective: float) -> None:
+    path.write_text(json.dumps({
+        "instance": "corridor-3x3", "method": "hand", "seed": None, "status": "feasible",
+        "objective": objective, "bound": None, "robots_used": 2, "distance": 12,
+        "collisions": 4, "runtime_s": 0.0,
+        "routes": [{"tasks": [1], "path": [8, 5, 2, 1, 1, 1, 2, 5, 8]},
+                   {"tasks": [3], "path": [8, 5, 2, 3, 3, 3, 2, 5, 8]}]}))
+
+
+def test_check_exit_0_on_a_feasible_solution(tmp_path):
+    write_corridor_solution(tmp_path / "s.json", 146.4)
+    out = mrta("check", Path("instances/small/corridor-3x3.toml").resolve(), tmp_path / "s.json")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "cost          146.4" in out.stdout and "feasible" in out.stdout
+
+
+def test_check_exit_1_lists_violations(tmp_path):
+    write_corridor_solution(tmp_path / "s.json", 100.0)
+    inst = Path(__file__).parent.parent / "instances/small/corridor-3x3.toml"
+    out = mrta("check", inst, tmp_path / "s.json")
+    assert out.returncode == 1
+    assert "[objective]" in out.stdout
+
+
+@pytest.mark.parametrize("content", ["{not json", '{"routes": []}', '{"status": "good", '
+                                     '"routes": []}', '{"status": "feasible", "routes": [1]}'])
+def test_check_exit_2_on_an_unreadable_solution(tmp_path, content):
+    (tmp_path / "s.json").write_text(content)
+    out = mrta("check", PAPER, tmp_path / "s.json")
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_generate_same_seed_same_file_and_the_file_reads(tmp_path):
+    args = ("generate", "--size", "8x8", "--blocked-ratio", "0.1", "--tasks", "5", "--robots",
+            "3", "--battery", "24", "--seed", "7")
+    a, b = mrta(*args, "--out", tmp_path / "a.toml"), mrta(*args, "--out", tmp_path / "b.toml")
+    assert a.returncode == 0 and b.returncode == 0, a.stderr
+    assert (tmp_path / "a.toml").read_text() == (tmp_path / "b.toml").read_text()
+    c = mrta(*args[:-1], "8")
+    assert c.returncode == 0 and c.stdout != (tmp_path / "a.toml").read_text()
+    assert mrta("info", tmp_path / "a.toml").returncode == 0
+
+
+def test_generate_on_a_benchmark_map_with_every_option(tmp_path):
+    out = mrta("generate", "--map", shared_map("random-32-32-20.map"), "--tasks", "40",
+               "--robots", "20", "--battery", "120", "--service-time", "1", "--connectivity",
+               "4", "--allow-wait", "--conflicts", "vertex,swap", "--seed", "1", "--out",
+               tmp_path / "g.toml")
+    assert out.returncode == 0, out.stderr
+    info = mrta("info", tmp_path / "g.toml")
+    assert "40:" in info.stdout and "4-connected" in info.stdout
+    assert "vertex, swap" in info.stdout and "waits allowed" in info.stdout
+
+
+@pytest.mark.parametrize("args,words", [
+    (("--size", "0x5"), "WIDTHxHEIGHT"),
+    (("--size", "8x8", "--tasks", "0"), "positive integer"),
+    (("--size", "8x8", "--conflicts", "edge"), "vertex, swap"),
+    (("--size", "2x2", "--tasks", "9"), "--tasks"),
+    (("--map", "no-such.map"), "does not exist"),
+])
+def test_generate_bad_arguments_exit_2_with_one_message(args, words):
+    full = ["generate", "--tasks", "3", "--robots", "2", "--battery", "20", "--seed", "1", *args]
+    out = mrta(*full)
+    assert out.returncode == 2 and words in out.stderr and "Traceback" not in out.stderr
+
+
+def test_draw_writes_a_png_of_an_instance_and_of_a_solution(tmp_path):
+    write_corridor_solution(tmp_path / "s.json", 146.4)
+    inst = Path(__file__).parent.parent / "instances/small/corridor-3x3.toml"
+    assert mrta("draw", PAPER, "--out", tmp_path / "a.png").returncode == 0
+    out = mrta("draw", inst, tmp_path / "s.json", "--out", tmp_path / "b.png")
+    assert out.returncode == 0, out.stderr
+    for f in ("a.png", "b.png"):
+        assert (tmp_path / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_draw_refuses_an_unknown_picture_format(tmp_path):
+    out = mrta("draw", PAPER, "--out", tmp_path / "a.txt")
+    assert out.returncode == 2 and ".png" in out.stderr
+
+
+def test_every_shipped_instance_passes_info():
+    for path in [PAPER, *SMALL]:
+        assert mrta("info", path).returncode == 0, path
