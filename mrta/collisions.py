@@ -64,8 +64,20 @@ def swap_events(
     return ut[match], ua[match], ub[match], counts[match] * counts[idx[match]]
 
 
+def count_vertex(pos: np.ndarray, depot: int) -> int:
+    """The number of vertex collisions: sum over non-depot cells and times of n(n-1)/2."""
+    if pos.shape[0] < 2:
+        return 0
+    size = int(pos.max()) + 1
+    if size * pos.shape[1] > 1 << 20:  # a large grid: counting by sorting beats a huge histogram
+        return int(vertex_events(pos, depot)[2].sum())
+    keys = (pos + np.arange(pos.shape[1]) * size)[pos != depot]
+    counts = np.bincount(keys)
+    return int((counts * (counts - 1)).sum() // 2)
+
+
 def count_collisions(pos: np.ndarray, depot: int, conflicts: Sequence[str]) -> tuple[int, int]:
     """(vertex, swap) collision counts; a kind not in ``conflicts`` counts 0."""
-    vertex = int(vertex_events(pos, depot)[2].sum()) if "vertex" in conflicts else 0
+    vertex = count_vertex(pos, depot) if "vertex" in conflicts else 0
     swap = int(swap_events(pos, depot)[3].sum()) if "swap" in conflicts else 0
     return vertex, swap

@@ -1,0 +1,106 @@
+"""A hybrid genetic algorithm: the paper's encoding, with the ideas of the best vehicle-routing
+heuristics (giant tour, optimal split, local search, population management) and
+collision-aware path planning.
+
+- decoding: the optimal split of the permutation into routes under the battery, the fleet and
+  the fixed cost (Prins 2004), instead of the greedy cut;
+- local search on the decoded routes (relocate, swap, 2-opt, 2-opt*), written back into the
+  chromosome (Lamarckian);
+- population management: duplicate routings are replaced by fresh random individuals;
+- paths: the most promising routings get collision-aware paths from the space-time planner
+  (equal-length alternatives, waits where allowed, detours where they pay); the penalty is paid
+  only for the collisions that remain.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from heuristics.ga import PaperEvaluator, to_solution
+from heuristics.local_search import LocalSearch
+from heuristics.planner import joint_cost, plan_all
+from heuristics.routes import Routes, optimal_split
+from heuristics.search import GAParams, GeneticSearch, Individual
+from mrta.instance import Instance
+from mrta.solution import Solution
+from mrta.stop import MaxGenerations, NoImprovement, Stop
+
+
+def hga_params() -> GAParams:
+    """The hybrid GA's defaults: a smaller population, since each individual is locally optimal."""
+    return GAParams(population=20, generations=60, mutation="inversion", mutation_rate=0.3,
+                    elite=2)
+
+
+@dataclass
+class HybridEvaluator:
+    inst: Instance
+
+    def __post_init__(self) -> None:
+        self.paper = PaperEvaluator(self.inst, optimal_split)
+        self.improve = LocalSearch(self.inst)
+        self._cache: dict[tuple[int, ...], Individual] = {}
+
+    def __call__(self, perm: np.ndarray) -> Individual:
+        key = tuple(int(x) for x in perm)
+        hit = self._cache.get(key)
+        if hit is None:
+            routes = self.improve(optimal_split(self.inst, key))
+            fitness, cn = self.paper.score(routes)
+            giant = tuple(j for r in routes for j in r)
+            hit = Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
+                             feasible=len(routes) <= self.inst.robots)
+            self._cache[key] = hit
+        return hit
+
+
+def solve(instance: Instance, *, seed: int, params: GAParams | None = None,
+          stop: Stop | None = None, time_limit: float | None = None, candidates: int = 5,
+          on_generation: Callable[[int, float], None] | None = None) -> Solution:
+    """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
+
+    The default stop: ``params.generations`` generations, 25 without improvement, or
+    ``time_limit`` seconds, whichever comes first.
+    """
+    t0 = time.perf_counter()
+    params = params or hga_params()
+    rng = np.random.default_rng(seed)
+    evaluate = HybridEvaluator(instance)
+    if stop is None:
+        stop = MaxGenerations(params.generations) | NoImprovement(25)
+    deadline = None
+    if time_limit is not None:  # leave a quarter of the budget for the path planning
+        deadline = t0 + 0.75 * time_limit
+    search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
+    result = search.run(stop, on_generation, deadline=deadline)
+    pool = sorted({x.routes: x for x in [result.best, *result.population] if x.feasible}.values(),
+                  key=lambda x: x.fitness)[:candidates]
+    best: tuple[float, Routes, list[list[int]]] | None = None
+    book = evaluate.paper.book
+    last = 0.0  # seconds the previous candidate's planning took
+    planned = 0
+    for cand in pool:
+        if time_limit is not None and best is not None \
+                and time.perf_counter() - t0 + last > time_limit:
+            break
+        started = time.perf_counter()
+        routes = [list(r) for r in cand.routes]
+        paths = [book.path(r) for r in routes]
+        if cand.collisions:
+            cells = [[instance.tasks[j - 1] for j in r] for r in routes]
+            paths = plan_all(instance, cells, paths)
+            planned += 1
+        cost = instance.fixed_cost * len(routes) + joint_cost(instance, paths)
+        if best is None or cost < best[0] - 1e-9:
+            best = (cost, routes, paths)
+        last = time.perf_counter() - started
+    if best is None:
+        return to_solution(instance, "hga", seed, [], [], result, time.perf_counter() - t0,
+                           feasible=False)
+    _, routes, paths = best
+    return to_solution(instance, "hga", seed, routes, paths, result, time.perf_counter() - t0,
+                       True, candidates=len(pool), planned=planned)

@@ -1,0 +1,249 @@
+"""Collision-aware path planning for fixed task orders: a space-time dynamic programme per robot
+against a reservation table of the other robots, repeated robot by robot.
+
+For one robot serving tasks j_1..j_m in order, the state at time t is (k, cell): k tasks served.
+Each step moves to a neighbour (distance cost), waits (where ``allow_wait``; no distance cost)
+or serves the next task (stays ``service_time`` steps); every step pays the penalty for the
+collisions it makes with the other robots' reserved cells and edges. The programme is exact for
+one robot given the others, so re-planning a robot never raises the total cost.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from heuristics.routes import route_moves
+from mrta.collisions import count_collisions, positions
+from mrta.instance import Instance
+
+EPS = 1e-7  # per time step: among equal costs, return earlier
+
+
+@dataclass
+class Reservations:
+    """Cells and edges the other robots hold: occupancy per (t, cell) and moves per t."""
+
+    occ: np.ndarray  # (battery + 2, cells): robots (not counting the depot) in a cell at t
+    moves: list[list[tuple[int, int]]]  # moves[t]: (a, b) for a robot going a -> b at t
+
+    @classmethod
+    def of(cls, inst: Instance, paths: Sequence[Sequence[int]]) -> Reservations:
+        occ = np.zeros((inst.battery + 2, inst.grid.size), dtype=np.int64)
+        moves: list[list[tuple[int, int]]] = [[] for _ in range(inst.battery + 2)]
+        for p in paths:
+            arr = np.asarray(p, dtype=np.int64)
+            keep = arr != inst.depot
+            np.add.at(occ, (np.arange(len(arr))[keep], arr[keep]), 1)
+            for t in range(len(p) - 1):
+                a, b = p[t], p[t + 1]
+                if a != b and a != inst.depot and b != inst.depot:
+                    moves[t].append((a, b))
+        return cls(occ, moves)
+
+
+CORRIDOR = 6  # cells more than this many extra moves off every leg are not searched
+
+
+def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
+               corridor: int | None = CORRIDOR) -> list[int]:
+    """The cheapest path for one robot serving ``tasks`` (cells) in this order, given the others:
+    distance cost per move plus penalty per collision with them, within the battery.
+
+    The search is exact over the cells within ``corridor`` extra moves of some leg's shortest
+    path (all cells when None). Raises ``ValueError`` when no path fits the battery.
+    """
+    cells = _corridor_cells(inst, tasks, corridor)
+    local = np.full(inst.grid.size + 1, -1, dtype=np.int64)  # index -1 maps -1 to -1
+    local[cells] = np.arange(len(cells))
+    nb = local[inst.grid.neighbors[cells]]
+    occ = others.occ[:, cells]
+    moves = [[(int(local[a]), int(local[b])) for a, b in ms if local[a] >= 0 and local[b] >= 0]
+             for ms in others.moves]
+    path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves)
+    return [int(cells[c]) for c in path]
+
+
+def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) -> np.ndarray:
+    if corridor is None:
+        return np.flatnonzero(inst.grid.free)
+    point = {c: k for k, c in enumerate(inst.tasks, start=1)}
+    stops = [0, *(point[c] for c in tasks), 0]
+    dist, d = inst.paths.dist, inst.paths.matrix
+    keep = np.zeros(inst.grid.size, dtype=bool)
+    for a, b in itertools.pairwise(stops):
+        ok = (dist[a] >= 0) & (dist[b] >= 0)
+        keep |= ok & (dist[a] + dist[b] <= d[a, b] + corridor)
+    keep[inst.depot] = True
+    return np.flatnonzero(keep)
+
+
+def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
+          moves_of_others: list[list[tuple[int, int]]]) -> list[int]:
+    """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``."""
+    s, horizon = inst.service_time, inst.battery
+    n_cells, n_dirs = nb.shape
+    # back-pointer codes beyond the move directions 0..n_dirs-1
+    wait_code, serve_code = n_dirs, n_dirs + 1
+    depot_wait_code, instant_code = n_dirs + 2, n_dirs + 3
+    m = len(tasks)
+    dc, pen = inst.distance_cost, inst.penalty
+    valid = nb >= 0
+    src = np.where(valid, nb, 0)
+    zero = np.zeros(n_cells)
+    cost = np.full((m + 1, n_cells), np.inf)
+    cost[0, depot] = 0.0
+    back = np.full((horizon + 1, m + 1, n_cells), -1, dtype=np.int8)
+    pending: dict[int, list[tuple[int, float]]] = {}  # time -> [(stage, cost)]: services ending
+    swap_add = np.zeros((n_cells, n_dirs))
+    depot_nbrs = nb[depot][nb[depot] >= 0]
+    best_end, end_t, end_cell = np.inf, -1, -1
+
+    def collide(t: int) -> np.ndarray:
+        return pen * occ[t] if inst.vertex_conflicts else zero
+
+    for t in range(horizon):
+        if m and s > 0:  # a service of task k+1 starting now ends at t + s
+            for k, j in enumerate(tasks):
+                if np.isfinite(cost[k, j]) and t + s <= horizon:
+                    stay = sum(float(collide(q)[j]) for q in range(t + 1, t + s + 1)) + EPS * s
+                    pending.setdefault(t + s, []).append((k + 1, float(cost[k, j]) + stay))
+        # back onto the depot from a neighbour: the route ends (every task served)
+        if depot_nbrs.size:
+            into = cost[m, depot_nbrs]
+            i = int(np.argmin(into))
+            if into[i] + dc < best_end:
+                best_end, end_t, end_cell = float(into[i] + dc), t + 1, int(depot_nbrs[i])
+        # every step costs at least EPS: once nothing left can beat the best return, stop
+        floor = min([float(cost.min())] + [c for v in pending.values() for _, c in v])
+        if floor + dc >= best_end:
+            break
+        gathered = cost[:, src]  # (stages, cells, dirs): the cost where we would come from
+        gathered[:, ~valid] = np.inf
+        gathered += dc
+        if inst.swap_conflicts and moves_of_others[t]:
+            touched = []
+            for a, b in moves_of_others[t]:  # another robot goes a -> b; our b -> a crosses it
+                slot = np.flatnonzero(nb[a] == b)
+                if slot.size:
+                    swap_add[a, slot[0]] += pen
+                    touched.append((a, int(slot[0])))
+            gathered += swap_add[None]
+            for a, d in touched:
+                swap_add[a, d] = 0.0
+        step = collide(t + 1) + EPS
+        arg = gathered.argmin(axis=2)
+        new = np.take_along_axis(gathered, arg[:, :, None], axis=2)[:, :, 0] + step[None, :]
+        arg = arg.astype(np.int8)
+        if inst.allow_wait:
+            wait = cost + step[None, :]
+            better = wait < new
+            new = np.where(better, wait, new)
+            arg = np.where(better, np.int8(wait_code), arg)
+        new[:, depot] = np.inf  # the depot is never entered mid-route ...
+        arg[:, depot] = -1
+        if inst.allow_wait and np.isfinite(cost[0, depot]):  # ... but may be waited at first
+            new[0, depot] = cost[0, depot] + EPS
+            arg[0, depot] = depot_wait_code
+        for k, c in pending.pop(t + 1, []):
+            j = tasks[k - 1]
+            if c < new[k, j]:
+                new[k, j] = c
+                arg[k, j] = serve_code
+        if s == 0:  # arriving at the next task serves it at once
+            for k, j in enumerate(tasks):
+                if new[k, j] < new[k + 1, j]:
+                    new[k + 1, j] = new[k, j]
+                    arg[k + 1, j] = instant_code
+        back[t + 1] = arg
+        cost = new
+    if end_t < 0:
+        raise ValueError("no path serves these tasks within the battery")
+    return _trace(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
+                  depot_wait_code, instant_code)
+
+
+def _trace(nb: np.ndarray, depot: int, s: int, back: np.ndarray, end_t: int, end_cell: int,
+           m: int, wait_code: int, serve_code: int, depot_wait_code: int,
+           instant_code: int) -> list[int]:
+    rev = [depot]
+    t, k, cell = end_t - 1, m, end_cell
+    while True:
+        rev.append(cell)
+        if t == 0:
+            break
+        code = int(back[t, k, cell])
+        if code == instant_code:
+            rev.pop()
+            k -= 1
+        elif code == serve_code:
+            rev += [cell] * (s - 1)
+            t, k = t - s, k - 1
+        elif code in (wait_code, depot_wait_code):
+            t -= 1
+        elif code >= 0:
+            cell = int(nb[cell, code])
+            t -= 1
+        else:
+            raise RuntimeError(f"internal: no predecessor recorded at t={t}, stage {k}")
+    if cell != depot:
+        raise RuntimeError("internal: a traced path does not start at the depot")
+    return rev[::-1]
+
+
+def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
+             paths: Sequence[Sequence[int]] | None = None, rounds: int = 3) -> list[list[int]]:
+    """Paths for all routes (task cells in order): start from ``paths`` (or plan robot by robot
+    against those already planned), then re-plan each robot against all others while the
+    total cost (moves and collisions) falls."""
+    current: list[list[int]] = [list(p) for p in paths] if paths is not None else []
+    if paths is None:
+        for r in routes:
+            current.append(plan_route(inst, r, Reservations.of(inst, current)))
+    best = joint_cost(inst, current)
+    point = {c: k for k, c in enumerate(inst.tasks, start=1)}
+    shortest = [route_moves(inst.paths.matrix, [point[c] for c in r]) for r in routes]
+    for _ in range(rounds):
+        improved = False
+        for k, r in enumerate(routes):
+            rest = current[:k] + current[k + 1 :]
+            res = Reservations.of(inst, rest)
+            moves = int(np.count_nonzero(np.diff(np.asarray(current[k]))))
+            if moves == shortest[k] and own_collisions(inst, current[k], res) == 0:
+                continue  # nothing to gain: shortest moves, nobody hit
+            trial = plan_route(inst, r, res)
+            candidate = [*current[:k], trial, *current[k + 1:]]
+            c = joint_cost(inst, candidate)
+            if c < best - 1e-9:
+                current, best, improved = candidate, c, True
+        if not improved or best_collisions(inst, current) == 0:
+            break
+    return current
+
+
+def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) -> int:
+    """Collisions of one path with the reserved cells and edges of the others."""
+    arr = np.asarray(path, dtype=np.int64)
+    n = 0
+    if inst.vertex_conflicts:
+        keep = arr != inst.depot
+        n += int(others.occ[np.arange(len(arr))[keep], arr[keep]].sum())
+    if inst.swap_conflicts:
+        for t in range(len(path) - 1):
+            if others.moves[t] and path[t] != path[t + 1]:
+                n += others.moves[t].count((path[t + 1], path[t]))
+    return n
+
+
+def joint_cost(inst: Instance, paths: Sequence[Sequence[int]]) -> float:
+    """Distance cost of all moves plus the penalty of all collisions (fixed cost left out)."""
+    moves = sum(int(np.count_nonzero(np.diff(np.asarray(p)))) for p in paths)
+    return inst.distance_cost * moves + inst.penalty * best_collisions(inst, paths)
+
+
+def best_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
+    vertex, swap = count_collisions(positions(paths, inst.depot), inst.depot, inst.conflicts)
+    return vertex + swap

@@ -1,0 +1,126 @@
+"""Routes on the shortest-path graph: their times and costs, the paper's greedy cut of a task
+permutation into routes, the optimal split (Prins 2004), and the cell paths along them.
+
+Tasks here are *points*: 1..n index ``instance.tasks`` (0 is the depot), as in the paper's
+distance matrix d_ij.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+
+from mrta.instance import Instance
+
+Routes = list[list[int]]
+
+
+def route_moves(d: np.ndarray, route: Sequence[int]) -> int:
+    """Moves of a route along shortest paths: depot, its tasks in order, depot."""
+    if not route:
+        return 0
+    total = int(d[0, route[0]]) + int(d[route[-1], 0])
+    for a, b in itertools.pairwise(route):
+        total += int(d[a, b])
+    return total
+
+
+def route_time(inst: Instance, route: Sequence[int]) -> int:
+    """Steps of a route with no waits: moves plus service."""
+    return route_moves(inst.paths.matrix, route) + inst.service_time * len(route)
+
+
+def routing_cost(inst: Instance, routes: Routes) -> float:
+    """Fixed cost per route plus distance cost along shortest paths (collisions not counted)."""
+    d = inst.paths.matrix
+    used = [r for r in routes if r]
+    return inst.fixed_cost * len(used) + inst.distance_cost * sum(route_moves(d, r) for r in used)
+
+
+def greedy_cut(inst: Instance, perm: Sequence[int]) -> Routes:
+    """The paper's decoding: give tasks to the current robot in chromosome order until the next
+    one would break the battery, then start a new robot."""
+    d, s, b = inst.paths.matrix, inst.service_time, inst.battery
+    routes: Routes = []
+    current: list[int] = []
+    time = 0  # of the current route, including the way back
+    for j in perm:
+        if current:
+            i = current[-1]
+            extended = time - int(d[i, 0]) + int(d[i, j]) + s + int(d[j, 0])
+            if extended <= b:
+                current.append(j)
+                time = extended
+                continue
+            routes.append(current)
+        current, time = [j], int(d[0, j]) + s + int(d[j, 0])
+    if current:
+        routes.append(current)
+    return routes
+
+
+def optimal_split(inst: Instance, perm: Sequence[int]) -> Routes:
+    """The cheapest cut of ``perm`` into consecutive routes within the battery and the fleet
+    (Bellman over the permutation, Prins 2004), by fixed plus distance cost."""
+    d, s, b = inst.paths.matrix, inst.service_time, inst.battery
+    n, fleet = len(perm), min(inst.robots, len(perm))
+    fc, dc = inst.fixed_cost, inst.distance_cost
+    inf = float("inf")
+    # best[k][j]: least cost of serving perm[:j] with exactly k routes
+    best = np.full((fleet + 1, n + 1), inf)
+    back = np.full((fleet + 1, n + 1), -1, dtype=np.int64)
+    best[0, 0] = 0.0
+    for i in range(n):
+        moves = 0
+        for j in range(i, n):  # route perm[i..j]
+            if j == i:
+                moves = int(d[0, perm[i]])
+            else:
+                moves += int(d[perm[j - 1], perm[j]])
+            total = moves + int(d[perm[j], 0])
+            if total + s * (j - i + 1) > b:
+                break
+            cost = fc + dc * total
+            cand = best[:fleet, i] + cost
+            better = cand < best[1:, j + 1]
+            if better.any():
+                best[1:, j + 1] = np.where(better, cand, best[1:, j + 1])
+                back[1:, j + 1] = np.where(better, i, back[1:, j + 1])
+    k = int(np.argmin(best[:, n]))
+    if not np.isfinite(best[k, n]):
+        return greedy_cut(inst, perm)  # no split fits the fleet: the caller sees the excess
+    routes: Routes = []
+    j = n
+    while k > 0:
+        i = int(back[k, j])
+        routes.append(list(perm[i:j]))
+        j, k = i, k - 1
+    return routes[::-1]
+
+
+class PathBook:
+    """Cell paths along shortest legs between points, built once per leg and reused."""
+
+    def __init__(self, inst: Instance):
+        self.inst = inst
+        self._legs: dict[tuple[int, int], list[int]] = {}
+
+    def leg(self, i: int, j: int) -> list[int]:
+        key = (i, j)
+        if key not in self._legs:
+            self._legs[key] = self.inst.paths.path(i, j)
+        return self._legs[key]
+
+    def path(self, route: Sequence[int]) -> list[int]:
+        """Depot, each task with its service stay, depot: one cell per time step."""
+        s = self.inst.service_time
+        cells = [self.inst.depot]
+        prev = 0
+        for j in [*route, 0]:
+            cells += self.leg(prev, j)[1:]
+            if j:
+                cells += [cells[-1]] * s
+            prev = j
+        return cells
