@@ -32,8 +32,9 @@ class Reservations:
 
     @classmethod
     def of(cls, inst: Instance, paths: Sequence[Sequence[int]]) -> Reservations:
-        occ = np.zeros((inst.battery + 2, inst.grid.size), dtype=np.int64)
-        moves: list[list[tuple[int, int]]] = [[] for _ in range(inst.battery + 2)]
+        horizon = max([inst.battery, *(len(p) for p in paths)]) + 2
+        occ = np.zeros((horizon, inst.grid.size), dtype=np.int64)
+        moves: list[list[tuple[int, int]]] = [[] for _ in range(horizon)]
         for p in paths:
             arr = np.asarray(p, dtype=np.int64)
             keep = arr != inst.depot

@@ -1,0 +1,62 @@
+"""The space-time planner: exact for one robot against reservations; waits and detours."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from brute import brute_force
+
+import mrta
+from heuristics.planner import Reservations, joint_cost, plan_all, plan_route
+from mrta.solution import Route, Solution, Status
+
+
+def solve_paths(inst: mrta.Instance, routes: list[list[int]]) -> mrta.Report:
+    paths = plan_all(inst, routes)
+    sol = Solution(inst.name, "plan", Status.FEASIBLE,
+                   [Route(tuple(r), tuple(p)) for r, p in zip(routes, paths, strict=True)])
+    return mrta.validate(inst, sol)
+
+
+@pytest.mark.parametrize("name,expect_moves,expect_collisions", [
+    ("corridor-3x3", 12, 4),  # no waits: the corridor forces the collisions
+    ("corridor-3x3-wait", 12, 0),  # one robot waits at the depot
+    ("detour-4x4", 10, 0),  # penalty 5 > two extra moves: the detour
+    ("detour-4x4-wait", 8, 0),  # the wait beats the detour
+])
+def test_planner_reaches_the_exhaustive_optimum_on_the_small_instances(small, name, expect_moves,
+                                                                       expect_collisions):
+    inst = small[name]
+    report = solve_paths(inst, [[inst.tasks[0]], [inst.tasks[1]]])
+    assert report.feasible, [str(v) for v in report.violations]
+    assert (report.distance, report.collisions) == (expect_moves, expect_collisions)
+    assert report.cost == pytest.approx(brute_force(inst)[0])
+
+
+def test_one_robot_alone_takes_a_shortest_route(paper):
+    path = plan_route(paper, list(paper.tasks[:3]), Reservations.of(paper, []))
+    report = mrta.validate(dataclasses.replace(paper), Solution(
+        paper.name, "plan", Status.FEASIBLE, [Route(tuple(paper.tasks[:3]), tuple(path))]))
+    assert not {"service", "illegal_move", "wait"} & report.kinds()
+    d = paper.paths.matrix
+    assert report.distance == d[0, 1] + d[1, 2] + d[2, 3] + d[3, 0]
+
+
+def test_replanning_never_raises_the_joint_cost(paper):
+    from heuristics.routes import PathBook, greedy_cut
+
+    cut = greedy_cut(paper, list(range(1, paper.n_tasks + 1)))
+    routes = [[paper.tasks[j - 1] for j in r] for r in cut]
+    start = [PathBook(paper).path(r) for r in cut]
+    planned = plan_all(paper, routes, start)
+    assert joint_cost(paper, planned) <= joint_cost(paper, start) + 1e-9
+
+
+def test_no_path_within_the_battery_raises(small):
+    inst = small["open-3x3"]
+    fits = dataclasses.replace(inst, battery=9)  # both corners: 5 moves + 4 service = 9
+    assert len(plan_route(fits, list(fits.tasks), Reservations.of(fits, []))) == 10
+    tight = dataclasses.replace(inst, battery=8)  # each corner alone still fits
+    with pytest.raises(ValueError, match="within the battery"):
+        plan_route(tight, list(tight.tasks), Reservations.of(tight, []))
