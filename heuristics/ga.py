@@ -13,10 +13,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from heuristics.routes import PathBook, Routes, greedy_cut, routing_cost
 from heuristics.search import INFEASIBLE, GAParams, GeneticSearch, Individual, SearchResult
 from mrta.collisions import count_collisions, positions
 from mrta.instance import Instance
+from mrta.routes import PathBook, Routes, greedy_cut, routing_cost
 from mrta.solution import Route, Solution, Status
 from mrta.stop import MaxGenerations, Stop
 from mrta.validate import certify

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from heuristics.routes import Routes, route_moves
 from mrta.instance import Instance
+from mrta.routes import Routes, route_moves
 
 TOL = 1e-9
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heuristics.routes import route_moves
 from mrta.collisions import count_collisions, positions
 from mrta.instance import Instance
+from mrta.routes import route_moves
 
 EPS = 1e-7  # per time step: among equal costs, return earlier
 

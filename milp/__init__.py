@@ -1,0 +1,6 @@
+"""The exact time-expanded model of Li & Li (2017): build it (numpy/scipy), solve it (HiGHS)."""
+
+from milp.model import Options, TimeExpandedModel, build, robots_upper_bound
+from milp.solver import solve
+
+__all__ = ["Options", "TimeExpandedModel", "build", "robots_upper_bound", "solve"]

@@ -51,9 +51,16 @@ def ga_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
 
 def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
     if method in ("ga", "hga"):
+        for key in ("gap", "threads", "warm_start", "backend", "log"):
+            if getattr(args, key, None) is not None:
+                flag = "--" + key.replace("_", "-")
+                raise MrtaError(f"{flag} is for --method milp, not --method {method}")
         return ga_options(args, method)
+    for key in ("generations", "population"):
+        if getattr(args, key, None) is not None:
+            raise MrtaError(f"--{key} is for the genetic algorithms, not --method {method}")
     opts: dict[str, Any] = {}
-    for key in ("gap", "threads", "log"):
+    for key in ("gap", "threads", "log", "backend"):
         if getattr(args, key, None) is not None:
             opts[{"gap": "mip_rel_gap"}.get(key, key)] = getattr(args, key)
     if getattr(args, "warm_start", None):
@@ -138,8 +145,32 @@ def _solve_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_solve)
 
 
-# MILP-specific options are added by the MILP package's command hook (see below).
-MILP_OPTIONS: list[Callable[[argparse.ArgumentParser], None]] = []
+def add_milp_options(p: argparse.ArgumentParser) -> None:
+    cli = _cli()
+    g = p.add_argument_group("the MILP (milp)")
+    g.add_argument("--gap", type=_fraction, metavar="G",
+                   help="relative gap at which HiGHS stops and calls the result optimal "
+                        "(default 1e-6)")
+    g.add_argument("--threads", type=cli._positive_int, metavar="N", help="HiGHS threads")
+    g.add_argument("--warm-start", metavar="SOLUTION.json",
+                   help="a feasible solution (e.g. from --method hga) given to HiGHS as a MIP "
+                        "start; uses the highspy back end")
+    g.add_argument("--backend", choices=("cvxpy", "highspy"),
+                   help="how HiGHS is called (default cvxpy; highspy with --warm-start)")
+    g.add_argument("--log", action="store_true", default=None, help="print HiGHS' log")
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}") from None
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}")
+    return value
+
+
+MILP_OPTIONS: list[Callable[[argparse.ArgumentParser], None]] = [add_milp_options]
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -151,14 +182,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
         total = opts["params"].generations
         progress = Progress(total, f"{args.method} {inst.name}", not args.quiet)
         opts["on_generation"] = progress
+    time_limit = args.time_limit
+    if time_limit is None and args.method == "milp":
+        time_limit = 60.0
     try:
-        sol = method.load()(inst, seed=args.seed, time_limit=args.time_limit, **opts)
+        sol = method.load()(inst, seed=args.seed, time_limit=time_limit, **opts)
     finally:
         if progress:
             progress.close()
     out = Path(args.out) if args.out else Path(f"{inst.name}.{args.method}.json")
     sol.write(out)
-    print(f"{inst.name}: {args.method}, seed {args.seed}")
+    seed = "" if method.deterministic else f", seed {args.seed}"
+    print(f"{inst.name}: {args.method}{seed}")
     print("\n".join(summary_lines(sol)))
     print(f"wrote {out}")
     return 0

@@ -43,6 +43,9 @@ register("hga", "heuristics.hga:solve", deterministic=False,
          summary="hybrid GA: optimal split, local search, collision-aware paths (default)")
 register("ga", "heuristics.ga:solve", deterministic=False,
          summary="the paper's GA with collision detection (greedy cut, shortest legs)")
+register("milp", "milp:solve", deterministic=True,
+         summary="the paper's integer programme, time-expanded, solved by HiGHS (proves optima "
+                 "on small instances)")
 
 DEFAULT_METHOD = "hga"
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -17,9 +18,9 @@ import mrta
 from heuristics import ga, hga
 from heuristics.ga import PaperEvaluator
 from heuristics.local_search import LocalSearch
-from heuristics.routes import PathBook, greedy_cut, optimal_split, route_time, routing_cost
 from heuristics.search import GAParams
 from mrta.collisions import count_collisions, positions
+from mrta.routes import PathBook, greedy_cut, optimal_split, route_time, routing_cost
 from mrta.stop import MaxGenerations, MaxRuntime, NoImprovement
 
 PAPER_EXAMPLE = [245, 196, 235, 267, 157, 18, 223, 135, 30, 112]  # the paper's decoding order
@@ -54,7 +55,7 @@ def test_greedy_cut_gives_tasks_to_a_robot_until_the_battery_breaks(paper):
     routes = greedy_cut(inst, perm)
     assert [j for r in routes for j in r] == perm
     assert routes[0] == points(inst, [245, 196, 235, 267])
-    for r, nxt in zip(routes, routes[1:], strict=False):
+    for r, nxt in itertools.pairwise(routes):
         assert route_time(inst, r) <= inst.battery
         assert route_time(inst, [*r, nxt[0]]) > inst.battery  # the next task would break it
     r1 = PathBook(inst).path(routes[0])

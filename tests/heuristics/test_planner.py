@@ -44,7 +44,7 @@ def test_one_robot_alone_takes_a_shortest_route(paper):
 
 
 def test_replanning_never_raises_the_joint_cost(paper):
-    from heuristics.routes import PathBook, greedy_cut
+    from mrta.routes import PathBook, greedy_cut
 
     cut = greedy_cut(paper, list(range(1, paper.n_tasks + 1)))
     routes = [[paper.tasks[j - 1] for j in r] for r in cut]

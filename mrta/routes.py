@@ -1,5 +1,6 @@
 """Routes on the shortest-path graph: their times and costs, the paper's greedy cut of a task
 permutation into routes, the optimal split (Prins 2004), and the cell paths along them.
+Shared by the GAs, the MILP's starting incumbent and the exact decomposition.
 
 Tasks here are *points*: 1..n index ``instance.tasks`` (0 is the depot), as in the paper's
 distance matrix d_ij.
@@ -124,3 +125,23 @@ class PathBook:
                 cells += [cells[-1]] * s
             prev = j
         return cells
+
+
+def nearest_neighbour_routes(inst: Instance) -> Routes:
+    """A quick feasible routing: nearest-neighbour orders from every task, optimally split;
+    the cheapest by routing cost (used as a starting incumbent)."""
+    d = inst.paths.matrix
+    n = inst.n_tasks
+    best: Routes | None = None
+    best_cost = float("inf")
+    for first in range(1, n + 1):
+        order, left = [first], set(range(1, n + 1)) - {first}
+        while left:
+            nxt = min(left, key=lambda j: (int(d[order[-1], j]), j))
+            order.append(nxt)
+            left.discard(nxt)
+        routes = optimal_split(inst, order)
+        cost = routing_cost(inst, routes)
+        if len(routes) <= inst.robots and cost < best_cost:
+            best, best_cost = routes, cost
+    return best if best is not None else optimal_split(inst, list(range(1, n + 1)))
