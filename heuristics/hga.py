@@ -22,9 +22,9 @@ import numpy as np
 
 from heuristics.ga import PaperEvaluator, to_solution
 from heuristics.local_search import LocalSearch
-from heuristics.planner import joint_cost, plan_all
 from heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
+from mrta.planner import joint_cost, plan_all
 from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop

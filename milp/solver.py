@@ -22,6 +22,7 @@ from milp.model import DEPART, RETURN, Options, TimeExpandedModel, build, robots
 from mrta.collisions import positions
 from mrta.errors import MrtaError
 from mrta.instance import Instance
+from mrta.planner import best_collisions, plan_all
 from mrta.routes import PathBook, nearest_neighbour_routes
 from mrta.routing_bound import MAX_TASKS, routing_optimum
 from mrta.solution import Route, Solution, Status
@@ -166,9 +167,14 @@ def routing_incumbent(instance: Instance) -> Solution | None:
 
 
 def _along_shortest_legs(instance: Instance, routes: list[list[int]]) -> Solution:
+    """Routes along shortest legs; where they collide, re-planned by the space-time planner."""
     book = PathBook(instance)
+    cells = [[instance.tasks[j - 1] for j in r] for r in routes]
+    paths = [book.path(r) for r in routes]
+    if best_collisions(instance, paths):
+        paths = plan_all(instance, cells, paths)
     sol = Solution(instance.name, "incumbent", Status.FEASIBLE, [
-        Route(tuple(instance.tasks[j - 1] for j in r), tuple(book.path(r))) for r in routes])
+        Route(tuple(c), tuple(p)) for c, p in zip(cells, paths, strict=True)])
     return certify(instance, sol)
 
 

@@ -221,9 +221,8 @@ def _runs_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def solution_row(sol: Solution, **extra: Any) -> dict[str, Any]:
-    row = {k: getattr(sol, k) for k in SPEC_COLUMNS if k != "gap"}
+    row = {k: None if k == "gap" else getattr(sol, k) for k in SPEC_COLUMNS}
     row["status"] = str(sol.status)
-    row["gap"] = None
     for key in ("generations", "best_generation"):
         if key in sol.stats:
             row[key] = sol.stats[key]

@@ -20,7 +20,7 @@ def mrta(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProc
 def test_help_lists_every_command():
     out = mrta("--help")
     assert out.returncode == 0
-    for command in ("info", "check", "generate", "draw"):
+    for command in ("info", "check", "generate", "draw", "solve", "runs", "plot"):
         assert command in out.stdout
 
 
@@ -134,3 +134,61 @@ def test_draw_refuses_an_unknown_picture_format(tmp_path):
 def test_every_shipped_instance_passes_info():
     for path in [PAPER, *SMALL]:
         assert mrta("info", path).returncode == 0, path
+
+
+@pytest.mark.parametrize("command", ["solve", "runs", "plot"])
+def test_solver_commands_have_help(command):
+    out = mrta(command, "--help")
+    assert out.returncode == 0 and "usage: mrta " + command in out.stdout
+
+
+def test_solve_writes_a_checked_solution(tmp_path):
+    out = mrta("solve", PAPER, "--method", "hga", "--seed", "2", "--out", tmp_path / "s.json")
+    assert out.returncode == 0, out.stderr
+    assert "cost         244" in out.stdout and "collisions   0" in out.stdout
+    check = mrta("check", PAPER, tmp_path / "s.json")
+    assert check.returncode == 0 and "cost          244" in check.stdout
+
+
+def test_solve_milp_proves_a_small_optimum_and_prints_no_solver_banner(tmp_path):
+    inst = Path(__file__).parent.parent / "instances/small/detour-4x4.toml"
+    out = mrta("solve", inst, "--method", "milp", "--out", tmp_path / "m.json")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[0] == "detour-4x4: milp"
+    assert "status       optimal" in out.stdout and "cost         140" in out.stdout
+    warm = mrta("solve", inst, "--method", "milp", "--warm-start", tmp_path / "m.json",
+                "--out", tmp_path / "w.json")
+    assert warm.returncode == 0 and "cost         140" in warm.stdout
+
+
+@pytest.mark.parametrize("args,words", [
+    (("--method", "milp", "--generations", "5"), "--generations is for the genetic"),
+    (("--method", "hga", "--gap", "0.1"), "--gap is for --method milp"),
+    (("--method", "tabu"), "invalid choice"),
+    (("--time-limit", "-1"), "positive number"),
+    (("--method", "milp", "--gap", "2"), "[0, 1)"),
+])
+def test_solve_bad_arguments_exit_2(args, words, tmp_path):
+    out = mrta("solve", PAPER, *args, "--out", tmp_path / "x.json")
+    assert out.returncode == 2 and words in out.stderr and "Traceback" not in out.stderr
+
+
+def test_runs_prints_the_papers_table_and_the_csv_plots(tmp_path):
+    out = mrta("runs", PAPER, "--method", "ga", "--runs", "3", "--generations", "5",
+               "--out", tmp_path / "r.csv", "--quiet")
+    assert out.returncode == 0, out.stderr
+    for words in ("distance", "total cost", "run time s", "robots used"):
+        assert words in out.stdout
+    rows = (tmp_path / "r.csv").read_text().splitlines()
+    assert rows[0].startswith("instance,method,seed,status,objective,bound,gap,robots_used,"
+                              "distance,collisions,runtime_s")
+    assert len(rows) == 4
+    plot = mrta("plot", "convergence", tmp_path / "r.csv", "--out", tmp_path / "c.png")
+    assert plot.returncode == 0, plot.stderr
+    assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_refuses_a_csv_that_is_not_a_runs_table(tmp_path):
+    (tmp_path / "x.csv").write_text("a,b\n1,2\n")
+    out = mrta("plot", "convergence", tmp_path / "x.csv", "--out", tmp_path / "c.png")
+    assert out.returncode == 2 and "expected columns" in out.stderr

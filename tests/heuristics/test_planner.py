@@ -8,7 +8,7 @@ import pytest
 from brute import brute_force
 
 import mrta
-from heuristics.planner import Reservations, joint_cost, plan_all, plan_route
+from mrta.planner import Reservations, joint_cost, plan_all, plan_route
 from mrta.solution import Route, Solution, Status
 
 

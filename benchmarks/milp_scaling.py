@@ -1,0 +1,96 @@
+"""How the time-expanded MILP grows and how long HiGHS takes, family by family.
+
+    python benchmarks/milp_scaling.py [--time-limit 60] [--families side,tasks,robots,battery]
+    python benchmarks/milp_scaling.py --switches     # what each strengthening does to one model
+
+Instances are generated (seed 1 unless --seed): an 8x8 grid with 6 blocked cells, 5 tasks,
+3 robots, battery 24, service 2, costs 60/2/0.6, no waits, varied one parameter at a time.
+Each row: variables, constraints, build s, cvxpy compile s, HiGHS s, status, gap, and the share
+of the HiGHS time that building and compiling took.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+from _common import print_table
+
+import milp
+from milp import Options, build
+from mrta.generate import generate_instance
+from mrta.instance import Instance
+
+BASE = {"side": 8, "tasks": 5, "robots": 3, "battery": 24}
+FAMILIES = {"side": [6, 8, 10, 12], "tasks": [3, 5, 7, 9], "robots": [2, 3, 4, 5],
+            "battery": [16, 24, 32, 40]}
+
+
+def instance(seed: int, side: int, tasks: int, robots: int, battery: int) -> Instance:
+    blocked = 6 / 64  # the 8x8 case's 6 cells, the same share on every side
+    return generate_instance(size=(side, side), blocked_ratio=blocked, tasks=tasks,
+                             robots=robots, battery=battery, seed=seed)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--families", default="side,tasks,robots,battery")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--switches", action="store_true")
+    ap.add_argument("--bare", action="store_true",
+                    help="solve with every strengthening switched off (the direct model)")
+    args = ap.parse_args()
+    if args.switches:
+        return switches(args.seed)
+    opts = Options(prune=False, symmetry=False, robot_lower_bound=False, robot_upper_bound=False,
+                   cutoff=False, routing_bound=False) if args.bare else Options()
+    rows = []
+    for family in args.families.split(","):
+        for value in FAMILIES[family]:
+            params = dict(BASE, **{family: value})
+            inst = instance(args.seed, **params)
+            t0 = time.perf_counter()
+            sol = milp.solve(inst, time_limit=args.time_limit, options=opts)
+            total = time.perf_counter() - t0
+            st = sol.stats
+            highs = float(st.get("solve_s", 0.0))
+            overhead = float(st.get("build_s", 0.0)) + float(st.get("compile_s", 0.0))
+            rows.append([family, value, st.get("variables"), st.get("constraints"),
+                         st.get("robots"), st.get("build_s"), st.get("compile_s"), highs,
+                         round(total, 2), str(sol.status),
+                         None if sol.gap is None else f"{100 * sol.gap:.2f}%",
+                         f"{100 * overhead / highs:.1f}%" if highs > 0 else None])
+    print_table(["family", "value", "variables", "constraints", "robot copies", "build s",
+                 "compile s", "HiGHS s", "total s", "status", "gap", "build+compile/HiGHS"],
+                rows)
+
+
+def switches(seed: int) -> None:
+    """Model size with everything off, each switch alone, and everything on."""
+    inst = instance(seed, **BASE)
+    bare = Options(prune=False, symmetry=False, robot_lower_bound=False,
+                   robot_upper_bound=False, cutoff=False, routing_bound=False)
+    rows = []
+    incumbent = milp.solve(inst, time_limit=60).objective
+    for label, opts in [("all off", bare), *[(f"{s} only", dataclasses.replace(bare, **{s: True}))
+                                             for s in ("prune", "symmetry", "robot_lower_bound")],
+                        ("all on", Options())]:
+        robots = inst.robots
+        m = build(inst, robots=robots, options=opts)
+        fixed = int((m.upper == 0).sum() + (m.lower == 1).sum())
+        rows.append([label, robots, m.stats["variables"], m.stats["constraints"],
+                     m.stats["nonzeros"], fixed])
+    ub = milp.robots_upper_bound(inst, float(incumbent or 0))
+    m = build(inst, robots=ub, options=Options())
+    rows.append([f"all on, robots <= {ub} (incumbent {incumbent:g})", ub, m.stats["variables"],
+                 m.stats["constraints"], m.stats["nonzeros"],
+                 int((m.upper == 0).sum() + (m.lower == 1).sum())])
+    print(f"{inst.name}")
+    print_table(["model", "robot copies", "variables", "constraints", "nonzeros",
+                 "fixed by symmetry/bounds"], rows)
+
+
+if __name__ == "__main__":
+    main()
