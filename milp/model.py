@@ -117,7 +117,8 @@ class TimeExpandedModel:
 
 def build(instance: Instance, robots: int | None = None, horizon: int | None = None,
           options: Options | None = None, cutoff: float | None = None,
-          floor: float | None = None) -> TimeExpandedModel:
+          floor: float | None = None,
+          assignment: list[frozenset[int]] | None = None) -> TimeExpandedModel:
     """Build the time-expanded MILP of ``instance``.
 
     Parameters
@@ -131,11 +132,19 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         if given, the row ``c @ z <= cutoff`` (an incumbent's cost) is added.
     floor
         if given, the row ``c @ z >= floor`` (a proven lower bound) is added.
+    assignment
+        if given, robot k serves exactly the tasks (0-based indices) of ``assignment[k]`` and
+        every robot is used: the sub-problem of a fixed task allocation (paths, orders and
+        collisions still free). Symmetry breaking is then off.
     """
     t0 = time.perf_counter()
     inst = instance
     opts = options or Options()
     k_count = inst.robots if robots is None else robots
+    if assignment is not None:
+        k_count = len(assignment)
+        opts = Options(prune=opts.prune, symmetry=False, robot_lower_bound=False,
+                       robot_upper_bound=False, cutoff=False, routing_bound=False)
     horizon = inst.battery if horizon is None else min(horizon, inst.battery)
     if k_count < 1:
         raise ValueError("the model needs at least one robot")
@@ -358,6 +367,11 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         for k in range(1, K):
             late = np.flatnonzero(y_task < k)
             upper[K * n_arcs + k * n_y + late] = 0.0
+    if assignment is not None:
+        for k, tasks in enumerate(assignment):
+            other = np.flatnonzero(~np.isin(y_task, sorted(tasks)))
+            upper[K * n_arcs + k * n_y + other] = 0.0
+        lower[used_col] = 1.0
     if opts.robot_lower_bound:
         lb = min(inst.robots_lower_bound(), K)
         if opts.symmetry:

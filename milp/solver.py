@@ -99,11 +99,8 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
         raise MrtaError(f"unknown MILP back end {backend!r}: use cvxpy or highspy")
     if backend == "cvxpy" and warm_start is not None:
         raise MrtaError("cvxpy does not pass a MIP start to HiGHS: use backend='highspy'")
-    with _quiet(not log):
-        if backend == "cvxpy":
-            raw = _solve_cvxpy(model, time_limit, mip_rel_gap, threads, log)
-        else:
-            raw = _solve_highspy(model, time_limit, mip_rel_gap, threads, log, start)
+    raw = solve_model(model, backend=backend, time_limit=time_limit, mip_rel_gap=mip_rel_gap,
+                      threads=threads, log=log, start=start)
     stats = {"backend": backend, "build_s": round(model.build_seconds, 4), **model.stats,
              **{k: v for k, v in raw.items() if k not in ("x", "status", "bound")}}
     status, x, bound = raw["status"], raw["x"], raw["bound"]
@@ -140,8 +137,25 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
     return sol
 
 
+def solve_model(model: TimeExpandedModel, *, backend: str = "cvxpy",
+                time_limit: float | None = None, mip_rel_gap: float = 1e-6,
+                threads: int | None = None, log: bool = False,
+                start: np.ndarray | None = None) -> dict[str, Any]:
+    """Solve a built model; returns status, x (or None), HiGHS' bound and timing figures."""
+    with quiet(not log):
+        if backend == "cvxpy":
+            return _solve_cvxpy(model, time_limit, mip_rel_gap, threads, log)
+        return _solve_highspy(model, time_limit, mip_rel_gap, threads, log, start)
+
+
+def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
+    """A solution as a column vector of ``model`` (for a MIP start); ``ordered`` keeps the
+    routes in their order (robot k = route k), as an assignment model needs."""
+    return _start_vector(model, sol, ordered)
+
+
 @contextlib.contextmanager
-def _quiet(enabled: bool) -> Iterator[None]:
+def quiet(enabled: bool) -> Iterator[None]:
     """Silence file descriptor 1 (HiGHS prints its banner from C++ even with logging off)."""
     if not enabled:
         yield
@@ -338,11 +352,12 @@ def extract(model: TimeExpandedModel, x: np.ndarray) -> list[Route]:
     return routes
 
 
-def _start_vector(model: TimeExpandedModel, sol: Solution) -> np.ndarray:
+def _start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
     """A column vector for a solution, robots ordered as the symmetry breaking wants."""
     inst = model.instance
     index = {c: i for i, c in enumerate(inst.tasks)}
-    routes = sorted(sol.routes, key=lambda r: min(index[c] for c in r.tasks) if r.tasks else 1e9)
+    routes = list(sol.routes) if ordered else sorted(
+        sol.routes, key=lambda r: min(index[c] for c in r.tasks) if r.tasks else 1e9)
     if len(routes) > model.robots:
         raise MrtaError(f"the warm start uses {len(routes)} robots; the model has {model.robots}")
     arc_of = {(int(t), int(u), int(v)): int(a) for a, (t, u, v) in

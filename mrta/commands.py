@@ -60,7 +60,12 @@ def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
         if getattr(args, key, None) is not None:
             raise MrtaError(f"--{key} is for the genetic algorithms, not --method {method}")
     opts: dict[str, Any] = {}
-    for key in ("gap", "threads", "log", "backend"):
+    keys = ("gap", "threads", "log", "backend") if method == "milp" else ("threads", "log")
+    for key in ("gap", "warm_start", "backend"):
+        if method != "milp" and getattr(args, key, None) is not None:
+            raise MrtaError(f"--{key.replace('_', '-')} is for --method milp, not "
+                            f"--method {method}")
+    for key in keys:
         if getattr(args, key, None) is not None:
             opts[{"gap": "mip_rel_gap"}.get(key, key)] = getattr(args, key)
     if getattr(args, "warm_start", None):
@@ -112,7 +117,7 @@ def add_solver_options(p: argparse.ArgumentParser) -> None:
     cli = _cli()
     p.add_argument("--time-limit", type=cli._positive_float, metavar="S",
                    help="wall-clock seconds for the search (default: none for the GAs, which "
-                        "stop after their generations; 60 for milp)")
+                        "stop after their generations; 60 for milp and exact)")
     ga = p.add_argument_group("genetic algorithms (ga, hga)")
     ga.add_argument("--generations", type=cli._positive_int, metavar="G",
                     help="generations (default: 100 for ga, the paper's; 60 for hga)")
@@ -183,7 +188,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         progress = Progress(total, f"{args.method} {inst.name}", not args.quiet)
         opts["on_generation"] = progress
     time_limit = args.time_limit
-    if time_limit is None and args.method == "milp":
+    if time_limit is None and args.method in ("milp", "exact"):
         time_limit = 60.0
     try:
         sol = method.load()(inst, seed=args.seed, time_limit=time_limit, **opts)

@@ -47,6 +47,10 @@ register("milp", "milp:solve", deterministic=True,
          summary="the paper's integer programme, time-expanded, solved by HiGHS (proves optima "
                  "on small instances)")
 
+register("exact", "exact:solve", deterministic=True,
+         summary="decomposition: routing relaxation (master) + collision-aware paths and a "
+                 "restricted MILP (sub-problem), no-good cuts; proves optima up to 16 tasks")
+
 DEFAULT_METHOD = "hga"
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from mrta.instance import Instance
 
-MAX_TASKS = 14
+MAX_TASKS = 16
 
 
 @dataclass(frozen=True)
@@ -26,23 +26,26 @@ class RoutingOptimum:
 
 
 def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
-    """(moves, last): ``moves[S]`` is the fewest moves of a tour depot -> tasks S -> depot
-    (inf where it breaks the battery with service), ``last[S, j]`` the Held-Karp table to
-    recover the order."""
+    """(moves, table): ``moves[S]`` is the fewest moves of a tour depot -> tasks S -> depot
+    (inf where it breaks the battery with service); ``table[S, j]`` is Held-Karp's fewest
+    moves from the depot through S ending at task j, to recover the order."""
     n = inst.n_tasks
     d = inst.paths.matrix.astype(np.float64)
     full = 1 << n
-    h = np.full((full, n), np.inf)  # h[S, j]: depot -> S, ending at task j (j in S)
+    h = np.full((full, n), np.inf)
     for j in range(n):
         h[1 << j, j] = d[0, j + 1]
+    masks = np.arange(full)
+    popcount = np.zeros(full, dtype=np.int64)
+    for j in range(n):
+        popcount += (masks >> j) & 1
     dt = d[1:, 1:]
-    popcount = np.array([bin(m).count("1") for m in range(full)])
-    for size in range(2, n + 1):
-        for mask in np.flatnonzero(popcount == size):
-            bits = [j for j in range(n) if mask >> j & 1]
-            for j in bits:
-                prev = mask ^ (1 << j)
-                h[mask, j] = np.min(h[prev, bits] + dt[bits, j])
+    for size in range(2, n + 1):  # one layer of subsets at a time, all last tasks at once
+        layer = masks[popcount == size]
+        for j in range(n):
+            with_j = layer[(layer >> j) & 1 == 1]
+            prev = with_j ^ (1 << j)
+            h[with_j, j] = np.min(h[prev] + dt[:, j][None, :], axis=1)
     moves = np.min(h + d[1:, 0][None, :], axis=1)
     moves[0] = 0.0
     moves[popcount * inst.service_time + moves > inst.battery] = np.inf
@@ -66,9 +69,10 @@ def routing_optimum(inst: Instance) -> RoutingOptimum:
     best[0, 0] = 0.0
     choice = np.zeros((fleet + 1, full), dtype=np.int64)
     subsets = np.flatnonzero(feasible)
+    masks = np.arange(full)
     lowest = np.full(full, -1)
-    for m in range(1, full):
-        lowest[m] = (m & -m).bit_length() - 1
+    for j in reversed(range(n)):
+        lowest[(masks >> j) & 1 == 1] = j
     by_low: list[np.ndarray] = [subsets[(subsets >> j) & 1 == 1] for j in range(n)]
     by_low = [s[(s & ((1 << j) - 1)) == 0] for j, s in enumerate(by_low)]
     for mask in range(1, full):

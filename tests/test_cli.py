@@ -192,3 +192,11 @@ def test_plot_refuses_a_csv_that_is_not_a_runs_table(tmp_path):
     (tmp_path / "x.csv").write_text("a,b\n1,2\n")
     out = mrta("plot", "convergence", tmp_path / "x.csv", "--out", tmp_path / "c.png")
     assert out.returncode == 2 and "expected columns" in out.stderr
+
+
+def test_solve_exact_proves_the_paper_instance(tmp_path):
+    out = mrta("solve", PAPER, "--method", "exact", "--out", tmp_path / "e.json")
+    assert out.returncode == 0, out.stderr
+    assert "status       optimal" in out.stdout and "bound        244" in out.stdout
+    assert "Running HiGHS" not in out.stdout
+    assert mrta("check", PAPER, tmp_path / "e.json").returncode == 0

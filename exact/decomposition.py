@@ -1,0 +1,151 @@
+"""Exact by decomposition: master (routing relaxation, partitions cheapest first) and
+sub-problem (the best paths for one partition), closed by no-good cuts. docs/exact.md argues
+why the bound is a bound.
+
+Loop: take the cheapest partition P not yet excluded; its routing value v(P) is a lower bound
+on every solution that uses P or any partition not yet tried. If v(P) >= incumbent, the
+incumbent is optimal. Otherwise solve P's sub-problem: the space-time planner first (if it
+reaches v(P), that is P's exact value); else the time-expanded MILP restricted to P's robots
+and tasks, with the incumbent as cutoff, gives P's exact value or proves P cannot beat the
+incumbent. Then exclude P and repeat.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import milp
+from exact.master import Master, Partition
+from milp import build, extract, solve_model, start_vector
+from mrta.instance import Instance
+from mrta.planner import joint_cost, plan_all
+from mrta.routes import PathBook
+from mrta.routing_bound import MAX_TASKS
+from mrta.solution import Route, Solution, Status
+from mrta.validate import certify
+
+TOL = 1e-6
+
+
+def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | None = None,
+          threads: int | None = None, log: bool = False, **_: Any) -> Solution:
+    """Prove the optimum by decomposition, or return the best solution with a proven bound.
+
+    Parameters
+    ----------
+    time_limit
+        seconds for the whole loop (None: until proven).
+    seed
+        ignored: the method is deterministic.
+    """
+    del seed
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + time_limit
+    inst = instance
+    stats: dict[str, Any] = {"iterations": 0, "planner_exact": 0, "milp_calls": 0}
+    if inst.n_tasks > MAX_TASKS:
+        return _too_many_tasks(inst, t0, time_limit, stats)
+    master = Master(inst, threads=threads)
+    book = PathBook(inst)
+    best: Solution | None = None
+    best_cost = float("inf")
+    open_bound = float("inf")  # least proven bound of partitions left unresolved at the limit
+    bound: float | None = None
+    status = Status.FEASIBLE
+    while True:
+        p = master.next()
+        stats["iterations"] = master.iterations
+        if p is None:  # every partition tried
+            bound = min(best_cost, open_bound)
+            break
+        if p.value >= best_cost - TOL * max(1.0, best_cost):
+            bound = min(p.value, open_bound, best_cost)
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            bound = min(p.value, open_bound)
+            break
+        sol, exact_value, lower = _subproblem(inst, master, book, p, best_cost, deadline, stats,
+                                              threads, log)
+        if sol is not None and float(sol.objective or 0) < best_cost - 1e-9:
+            best, best_cost = sol, float(sol.objective or 0)
+        if not exact_value:
+            open_bound = min(open_bound, lower)  # P may still hide something down to ``lower``
+        master.exclude(p)
+    runtime = time.perf_counter() - t0
+    stats["master_columns"] = len(master.columns)
+    if best is None:
+        st = Status.INFEASIBLE if bound is not None and bound == float("inf") and p is None \
+            else Status.NO_SOLUTION
+        return Solution(inst.name, "exact", st, bound=None if bound in (None, float("inf"))
+                        else bound, runtime_s=runtime, stats=stats)
+    assert bound is not None
+    bound = min(bound, best_cost)
+    if best_cost - bound <= TOL * max(1.0, best_cost):
+        status = Status.OPTIMAL
+    best.status, best.bound, best.runtime_s, best.stats = status, bound, runtime, stats
+    best.method = "exact"
+    return best
+
+
+def _subproblem(inst: Instance, master: Master, book: PathBook, p: Partition,
+                incumbent: float, deadline: float | None, stats: dict[str, Any],
+                threads: int | None, log: bool) -> tuple[Solution | None, bool, float]:
+    """(best solution found for P, whether P's value is now known exactly, P's lower bound)."""
+    orders = [master.order(s) for s in p.subsets]
+    cells = [[inst.tasks[j - 1] for j in r] for r in orders]
+    paths = plan_all(inst, cells, [book.path(r) for r in orders])
+    planned = _solution(inst, cells, paths)
+    cost = inst.fixed_cost * len(cells) + joint_cost(inst, paths)
+    if cost <= p.value + TOL * max(1.0, p.value):
+        stats["planner_exact"] += 1
+        return planned, True, cost
+    # the restricted MILP: the same robots and tasks; orders, paths and collisions free
+    remaining = None if deadline is None else max(0.1, deadline - time.perf_counter())
+    tasks = [frozenset(j - 1 for j in r) for r in orders]
+    cutoff = min(incumbent, cost) + TOL * max(1.0, min(incumbent, cost))
+    model = build(inst, options=milp.Options(), assignment=tasks, cutoff=cutoff, floor=p.value)
+    start = start_vector(model, planned, ordered=True) if cost <= cutoff else None
+    raw = solve_model(model, backend="highspy", time_limit=remaining, threads=threads, log=log,
+                      start=start)
+    stats["milp_calls"] += 1
+    status, x, bound = raw["status"], raw["x"], raw["bound"]
+    if status == Status.OPTIMAL and x is not None:
+        sol = certify(inst, Solution(inst.name, "exact", Status.FEASIBLE,
+                                     extract(model, x)))
+        return sol, True, float(sol.objective or 0)
+    if status == Status.INFEASIBLE:  # nothing for P at or below the cutoff
+        return planned, True, cutoff
+    lower = max(p.value, bound if bound is not None else p.value)
+    if status == Status.FEASIBLE and x is not None:
+        sol = certify(inst, Solution(inst.name, "exact", Status.FEASIBLE, extract(model, x)))
+        if float(sol.objective or 0) < cost:
+            return sol, False, lower
+    return planned, False, lower
+
+
+def _solution(inst: Instance, cells: list[list[int]], paths: list[list[int]]) -> Solution:
+    return certify(inst, Solution(inst.name, "exact", Status.FEASIBLE, [
+        Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))
+
+
+def _too_many_tasks(inst: Instance, t0: float, time_limit: float | None,
+                    stats: dict[str, Any]) -> Solution:
+    """Beyond the master's enumeration: the hybrid GA's plan, with the MILP's robot-count bound
+    as a (weak) proven bound. Never claims a proof."""
+    from heuristics import hga
+
+    budget = None if time_limit is None else 0.9 * time_limit
+    sol = hga.solve(inst, seed=1, time_limit=budget)
+    d = inst.paths.matrix
+    into = sum(min(float(d[i, j]) for i in range(inst.n_tasks + 1) if i != j)
+               for j in range(1, inst.n_tasks + 1))
+    lb = inst.robots_lower_bound()
+    bound = inst.fixed_cost * lb + inst.distance_cost * (into + lb * float(min(d[1:, 0])))
+    stats["fallback"] = (f"{inst.n_tasks} tasks is more than the {MAX_TASKS} the master "
+                         "enumerates: plan from hga, bound from robots and cheapest entries")
+    sol.method, sol.status = "exact", Status.FEASIBLE if sol.status.has_solution else sol.status
+    sol.bound = min(bound, float(sol.objective)) if sol.objective is not None else bound
+    sol.runtime_s = time.perf_counter() - t0
+    sol.stats = {**sol.stats, **stats}
+    return sol

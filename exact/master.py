@@ -1,0 +1,81 @@
+"""The master problem: choose a partition of the tasks into robot tours (set partitioning over
+every task subset whose shortest tour fits the battery), cheapest first, never the same twice.
+
+Columns come from Held-Karp (:func:`mrta.routing_bound.subset_tours`). The set-partitioning
+MILP is solved by HiGHS through highspy, kept alive between iterations so that each no-good cut
+is one added row (cvxpy would rebuild and recompile the model at every iteration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mrta.instance import Instance
+from mrta.routing_bound import MAX_TASKS, subset_tours
+
+
+@dataclass(frozen=True)
+class Partition:
+    value: float  # fixed cost per tour + distance cost of each shortest tour
+    subsets: tuple[int, ...]  # bitmasks over tasks (bit j = task point j+1)
+
+
+class Master:
+    def __init__(self, inst: Instance, threads: int | None = None):
+        import highspy
+
+        from milp.solver import quiet
+
+        if inst.n_tasks > MAX_TASKS:
+            raise ValueError(f"{inst.n_tasks} tasks: the master enumerates task subsets and "
+                             f"stops at {MAX_TASKS}")
+        self.inst = inst
+        moves, self.table = subset_tours(inst)
+        self.columns = np.flatnonzero(np.isfinite(moves))
+        self.columns = self.columns[self.columns > 0]
+        self.cost = inst.fixed_cost + inst.distance_cost * moves[self.columns]
+        n, m = inst.n_tasks, len(self.columns)
+        with quiet(True):  # HiGHS prints a banner from C++ when it starts
+            h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("mip_rel_gap", 0.0)
+        if threads:
+            h.setOptionValue("threads", threads)
+        inf = highspy.kHighsInf
+        h.addVars(m, np.zeros(m), np.ones(m))
+        h.changeColsCost(m, np.arange(m, dtype=np.int32), self.cost)
+        h.changeColsIntegrality(m, np.arange(m, dtype=np.int32),
+                                np.array([highspy.HighsVarType.kInteger] * m))
+        for j in range(n):  # every task in exactly one tour
+            idx = np.flatnonzero((self.columns >> j) & 1).astype(np.int32)
+            h.addRow(1.0, 1.0, len(idx), idx, np.ones(len(idx)))
+        fleet = np.arange(m, dtype=np.int32)  # at most the fleet's robots
+        h.addRow(-inf, float(inst.robots), m, fleet, np.ones(m))
+        self.h, self.inf = h, inf
+        self.iterations = 0
+
+    def next(self) -> Partition | None:
+        """The cheapest partition not cut off yet, or None when none is left."""
+        import highspy
+
+        self.h.run()
+        self.iterations += 1
+        if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None
+        x = np.asarray(self.h.getSolution().col_value)
+        chosen = np.flatnonzero(x > 0.5)
+        return Partition(float(self.cost[chosen].sum()),
+                         tuple(int(s) for s in self.columns[chosen]))
+
+    def exclude(self, p: Partition) -> None:
+        """The no-good cut: never this set of tours again."""
+        idx = np.searchsorted(self.columns, np.array(p.subsets)).astype(np.int32)
+        self.h.addRow(-self.inf, len(idx) - 1.0, len(idx), idx, np.ones(len(idx)))
+
+    def order(self, subset: int) -> list[int]:
+        """The visiting order (task points 1..n) of a subset's shortest tour."""
+        from mrta.routing_bound import _order
+
+        return _order(self.inst, self.table, subset)
