@@ -344,3 +344,176 @@ def cmd_plot_convergence(args: argparse.Namespace) -> int:
     plt.close(fig)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
+
+
+# -- compare ---------------------------------------------------------------------------
+
+
+@command
+def _compare_parser(sub: argparse._SubParsersAction) -> None:
+    cli = _cli()
+    p = sub.add_parser(
+        "compare", help="run methods on instances, write result and summary tables",
+        description="Run every (instance, method, seed) once with the same time limit, check "
+                    "each solution with the validator, append its row to the CSV at once and "
+                    "its solution to the folder beside it (OUT.solutions/). Rerunning the same "
+                    "command runs only what is missing. At the end the gap column is filled "
+                    "against the best proven bound per instance and a summary per (instance, "
+                    "method) is written to OUT.summary.csv and printed. Deterministic methods "
+                    "(milp, exact) run once per instance.",
+        epilog="Example: mrta compare instances/small/*.toml --methods milp,ga,hga --seeds 1-5 "
+               "--out results.csv.  On a Dask cluster: start 'dask scheduler' and "
+               "'dask worker tcp://HOST:8786' (with mrta installed), then add --scheduler "
+               "tcp://HOST:8786.")
+    p.add_argument("instances", nargs="+", help="instance files (TOML)")
+    p.add_argument("--methods", default="milp,ga,hga",
+                   help=f"comma list of {', '.join(sorted(methods.METHODS))} (default "
+                        "milp,ga,hga)")
+    p.add_argument("--seeds", default="1-30", help="seeds, as 1-30 or 1,2,5 (default 1-30)")
+    p.add_argument("--time-limit", type=cli._positive_float, metavar="S",
+                   help="the same wall-clock limit for every run (default: none; the GAs stop "
+                        "after their generations, milp and exact until proven)")
+    p.add_argument("--generations", type=cli._positive_int, metavar="G",
+                   help="generations for ga and hga (default: their own)")
+    p.add_argument("--population", type=cli._positive_int, metavar="P",
+                   help="population for ga and hga (default: their own)")
+    p.add_argument("--jobs", type=cli._positive_int, default=1, metavar="N",
+                   help="runs at once on a local process pool (default 1)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="send the runs to this Dask scheduler instead (needs mrta[dist])")
+    p.add_argument("--out", required=True, metavar="results.csv", help="the result table")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from mrta import harness
+
+    names = [m.strip() for m in args.methods.split(",") if m.strip()]
+    if not names:
+        raise MrtaError("--methods: name at least one method")
+    for name in names:
+        methods.get(name)
+    if args.jobs > 1 and args.scheduler:
+        raise MrtaError("--jobs and --scheduler: choose one")
+    seeds = harness.parse_seeds(args.seeds)
+    params: dict[str, dict[str, Any]] = {}
+    for name in ("ga", "hga"):
+        opts = {k: getattr(args, k) for k in ("generations", "population")
+                if getattr(args, k) is not None}
+        if opts and name in names:
+            params[name] = opts
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise MrtaError(f"--out {out}: expected a file ending in .csv")
+    try:
+        summary = harness.compare(args.instances, names, seeds, out, time_limit=args.time_limit,
+                                  jobs=args.jobs, scheduler=args.scheduler, params=params,
+                                  progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"mrta compare: interrupted; finished runs are in {out}; rerun the same command "
+              "to go on", file=sys.stderr)
+        return 130
+    table = pd.read_csv(summary)
+    with pd.option_context("display.max_columns", None, "display.width", 200,
+                           "display.float_format", "{:.4g}".format):
+        print(table[["instance", "method", "runs", "solved", "optimal_hit_rate", "mean_cost",
+                     "min_cost", "max_cost", "mean_gap", "max_gap", "mean_runtime_s"]]
+              .to_string(index=False))
+    print(f"wrote {out} and {summary}", file=sys.stderr)
+    return 0
+
+
+# -- more figures --------------------------------------------------------------------------
+
+
+@command
+def _plot_more(sub: argparse._SubParsersAction) -> None:
+    """Adds 'gaps' and 'scaling' under 'plot' (the parser made by _plot_parser)."""
+    plot = sub.choices["plot"]
+    kinds = next(a for a in plot._actions if isinstance(a, argparse._SubParsersAction))
+    gaps = kinds.add_parser("gaps", help="mean gap per instance and method",
+                            description="Mean optimality gap (min to max as error bars) of "
+                                        "each method on each instance of a compare table.")
+    gaps.add_argument("csv", help="CSV written by mrta compare")
+    gaps.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    gaps.set_defaults(func=cmd_plot_gaps)
+    sc = kinds.add_parser("scaling", help="runtime and gap against instance size",
+                          description="Mean runtime (log scale) and mean gap of each method "
+                                      "against the number of tasks, from a compare table.")
+    sc.add_argument("csv", help="CSV written by mrta compare")
+    sc.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    sc.set_defaults(func=cmd_plot_scaling)
+
+
+def _compare_table(path: str) -> Any:
+    import pandas as pd
+
+    t = read_table(path, ["instance", "method", "status", "objective", "gap", "runtime_s",
+                          "tasks"])
+    for c in ("objective", "gap", "runtime_s", "tasks"):
+        t[c] = pd.to_numeric(t[c], errors="coerce")
+    return t
+
+
+def _figure() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def cmd_plot_gaps(args: argparse.Namespace) -> int:
+    _cli()._check_out_suffix(args.out, (".png", ".svg", ".pdf"))
+    t = _compare_table(args.csv)
+    plt = _figure()
+    inst = list(dict.fromkeys(t["instance"]))
+    meths = list(dict.fromkeys(t["method"]))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(inst) * max(1, len(meths)) / 2), 4.2))
+    width = 0.8 / max(1, len(meths))
+    for k, m in enumerate(meths):
+        g = t[t["method"] == m].groupby("instance")["gap"]
+        mean = g.mean().reindex(inst) * 100
+        lo = (g.mean() - g.min()).reindex(inst) * 100
+        hi = (g.max() - g.mean()).reindex(inst) * 100
+        ax.bar([i + k * width for i in range(len(inst))], mean.fillna(0), width,
+               yerr=[lo.fillna(0), hi.fillna(0)], capsize=2, label=m)
+    ax.set_xticks([i + width * (len(meths) - 1) / 2 for i in range(len(inst))])
+    ax.set_xticklabels(inst, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("gap to the best proven bound (%)")
+    ax.set_title("Optimality gap per instance (bars: mean; whiskers: min to max over seeds)")
+    ax.legend(title="method")
+    ax.grid(axis="y", alpha=0.3)
+    fig.savefig(args.out, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def cmd_plot_scaling(args: argparse.Namespace) -> int:
+    _cli()._check_out_suffix(args.out, (".png", ".svg", ".pdf"))
+    t = _compare_table(args.csv)
+    plt = _figure()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    for m, g in t.groupby("method", sort=False):
+        by = g.groupby("tasks")
+        a1.plot(by["runtime_s"].mean(), "o-", label=m)
+        a2.plot(by["gap"].mean() * 100, "o-", label=m)
+    a1.set_yscale("log")
+    a1.set_xlabel("tasks")
+    a1.set_ylabel("mean run time (s, log scale)")
+    a1.set_title("What proof costs: run time against size")
+    a2.set_xlabel("tasks")
+    a2.set_ylabel("mean gap to the best proven bound (%)")
+    a2.set_title("How far from optimal")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+        a.legend(title="method")
+    fig.savefig(args.out, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0

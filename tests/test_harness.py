@@ -1,0 +1,158 @@
+"""The comparison harness: no lost or duplicated rows after a kill, failures recorded, reruns
+skip finished runs, gaps against the best bound, and a Dask cluster gives the local rows."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import PAPER, SMALL
+
+from mrta import harness, methods
+from mrta.errors import MrtaError
+from mrta.solution import Solution, Status
+
+CORRIDOR = next(p for p in SMALL if p.stem == "corridor-3x3")
+DETOUR = next(p for p in SMALL if p.stem == "detour-4x4")
+VOLATILE = set(harness.RUNTIME_COLUMNS)
+
+
+def read(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    keys = [r["key"] for r in rows]
+    assert len(keys) == len(set(keys)), "a run appears twice"
+    return {r["key"]: {k: v for k, v in r.items() if k not in VOLATILE} for r in rows}
+
+
+def boom(instance, *, seed, time_limit=None, **_):
+    raise RuntimeError(f"deliberate failure on seed {seed}")
+
+
+def out_of_time(instance, *, seed, time_limit=None, **_):
+    return Solution(instance.name, "slow", Status.NO_SOLUTION, runtime_s=time_limit)
+
+
+@pytest.fixture
+def failing_methods():
+    methods.register("boom", f"{__name__}:boom", deterministic=False, summary="fails")
+    methods.register("slow", f"{__name__}:out_of_time", deterministic=False, summary="limit")
+    yield
+    del methods.METHODS["boom"], methods.METHODS["slow"]
+
+
+def test_a_failing_or_limited_method_is_recorded_and_the_sweep_completes(tmp_path,
+                                                                         failing_methods):
+    out = tmp_path / "r.csv"
+    harness.compare([CORRIDOR], ["boom", "slow", "hga"], [1, 2], out, time_limit=5,
+                    progress=False)
+    rows = list(read(out).values())
+    assert len(rows) == 6
+    by = {(r["method"], r["seed"]): r for r in rows}
+    assert by[("boom", "1")]["status"] == "error"
+    assert "deliberate failure on seed 1" in by[("boom", "1")]["message"]
+    assert by[("slow", "2")]["status"] == "no_solution"
+    assert by[("hga", "2")]["status"] == "feasible"
+
+
+def test_rerunning_runs_only_what_is_missing(tmp_path):
+    out = tmp_path / "r.csv"
+    seen = []
+    harness.compare([CORRIDOR], ["hga"], [1, 2], out, progress=False, on_row=seen.append)
+    harness.compare([CORRIDOR], ["hga"], [1, 2, 3], out, progress=False, on_row=seen.append)
+    assert [r["seed"] for r in seen] == [1, 2, 3]
+    assert len(read(out)) == 3
+
+
+def test_deterministic_methods_run_once_per_instance_and_gaps_use_the_best_bound(tmp_path):
+    out = tmp_path / "r.csv"
+    summary = harness.compare([DETOUR], ["exact", "ga"], [1, 2, 3], out, progress=False)
+    rows = list(read(out).values())
+    assert sum(r["method"] == "exact" for r in rows) == 1
+    exact_row = next(r for r in rows if r["method"] == "exact")
+    assert exact_row["status"] == "optimal" and exact_row["seed"] == ""
+    bound = float(exact_row["objective"])
+    for r in rows:
+        obj = float(r["objective"])
+        assert float(r["gap"]) == pytest.approx((obj - bound) / obj, abs=1e-6)
+        assert (out.parent / r["solution_file"]).exists()
+    with open(summary) as f:
+        s = {r["method"]: r for r in csv.DictReader(f)}
+    assert float(s["exact"]["optimal_hit_rate"]) == 1.0
+    assert int(s["ga"]["runs"]) == 3
+
+
+def test_a_torn_last_line_is_dropped_not_read(tmp_path):
+    out = tmp_path / "r.csv"
+    harness.compare([CORRIDOR], ["hga"], [1], out, progress=False)
+    with open(out, "a") as f:
+        f.write("corridor-3x3,hga,2,feas")  # a crash in the middle of a row
+    harness.compare([CORRIDOR], ["hga"], [1, 2], out, progress=False)
+    rows = read(out)
+    assert len(rows) == 2 and all(r["status"] == "feasible" for r in rows.values())
+
+
+def test_bad_seeds_and_unknown_methods_are_refused(tmp_path):
+    with pytest.raises(MrtaError, match="--seeds"):
+        harness.parse_seeds("1-x")
+    with pytest.raises(MrtaError, match="unknown method"):
+        harness.compare([CORRIDOR], ["tabu"], [1], tmp_path / "r.csv", progress=False)
+    assert harness.parse_seeds("1-3,7") == [1, 2, 3, 7]
+
+
+def sweep(out: Path) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-m", "mrta", "compare", str(PAPER), str(CORRIDOR),
+                             "--methods", "ga,hga", "--seeds", "1-4", "--out", str(out),
+                             "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def data_rows(path: Path) -> int:
+    return max(0, len(path.read_bytes().splitlines()) - 1) if path.exists() else 0
+
+
+def test_a_sweep_killed_with_sigkill_and_rerun_gives_exactly_the_uninterrupted_rows(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    killed, whole = tmp_path / "a" / "r.csv", tmp_path / "b" / "r.csv"
+    proc = sweep(killed)
+    deadline = time.time() + 120
+    while data_rows(killed) < 3 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = data_rows(killed)
+    assert 3 <= partial < 16
+    assert sweep(killed).wait() == 0
+    assert sweep(whole).wait() == 0
+    a, b = read(killed), read(whole)
+    assert set(a) == set(b) and len(a) == 16
+    assert a == b  # every column but the run times
+
+
+def test_a_local_dask_cluster_gives_the_rows_of_a_local_run(tmp_path):
+    pytest.importorskip("dask.distributed", reason="the dist extra (dask[distributed])")
+    from dask.distributed import LocalCluster
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    args = ([CORRIDOR, DETOUR], ["milp", "ga", "hga"], [1, 2])
+    harness.compare(*args, tmp_path / "a" / "r.csv", progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        harness.compare(*args, tmp_path / "b" / "r.csv", scheduler=cluster.scheduler_address,
+                        progress=False)
+    assert read(tmp_path / "a" / "r.csv") == read(tmp_path / "b" / "r.csv")
+
+
+def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
+    pytest.importorskip("dask.distributed", reason="the dist extra (dask[distributed])")
+    with pytest.raises(MrtaError, match="cannot reach the Dask scheduler"):
+        harness.compare([CORRIDOR], ["hga"], [1], tmp_path / "r.csv",
+                        scheduler="tcp://127.0.0.1:9", progress=False)
