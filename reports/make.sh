@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Regenerate every file in reports/ (about 5 minutes on 2 cores):  bash reports/make.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+R=reports
+
+# 1. The paper's 30-run table, for the paper's GA and the hybrid GA
+mkdir -p $R/paper
+for m in ga hga; do
+  mrta runs instances/paper/li2017-open.toml --method $m --runs 30 --quiet \
+    --out $R/paper/$m-runs.csv > $R/paper/$m-runs.txt
+  mrta plot convergence $R/paper/$m-runs.csv --out $R/paper/$m-convergence.png
+done
+mrta solve instances/paper/li2017-open.toml --method exact --out $R/paper/exact.json \
+  > $R/paper/exact.txt
+mrta draw instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper/exact.png
+python $R/paper_table.py $R/paper > $R/paper/table.md
+
+# 2. The small instances: MILP and exact (proofs) against ga and hga, with gaps
+rm -rf $R/small && mkdir -p $R/small
+mrta compare instances/small/*.toml --methods milp,exact,ga,hga --seeds 1-10 --quiet \
+  --out $R/small/results.csv > $R/small/summary.txt
+mrta plot gaps $R/small/results.csv --out $R/small/gaps.png
+
+# 3. Scaling: generated instances of growing size, exact and milp against the GAs
+rm -rf $R/scaling && mkdir -p $R/scaling/instances
+for spec in "6 4" "8 6" "10 8" "12 10" "14 12" "16 14"; do
+  set -- $spec
+  mrta generate --size ${1}x${1} --blocked-ratio 0.1 --tasks $2 --robots $2 \
+    --battery $((3 * $1)) --seed 1 --name grid${1}-t$2 --out $R/scaling/instances/grid${1}-t$2.toml
+done
+mrta compare $R/scaling/instances/*.toml --methods milp,exact,ga,hga --seeds 1-5 \
+  --time-limit 30 --quiet --out $R/scaling/results.csv > $R/scaling/summary.txt
+mrta plot scaling $R/scaling/results.csv --out $R/scaling/scaling.png
+mrta plot gaps $R/scaling/results.csv --out $R/scaling/gaps.png
