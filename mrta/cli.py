@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 from mrta.errors import MrtaError
 from mrta.instance import read_instance
@@ -13,40 +14,32 @@ from mrta.solution import read_solution
 from mrta.validate import validate
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_INPUT = 0, 1, 2
+N = TypeVar("N", int, float)
 
 
 class UsageError(MrtaError):
     """A command-line argument that parses but makes no sense."""
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+def number_type(convert: Callable[[str], N], ok: Callable[[N], bool],
+                what: str) -> Callable[[str], N]:
+    """An argparse ``type=`` that converts, checks and names what it expected."""
+
+    def parse(text: str) -> N:
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+_positive_int = number_type(int, lambda v: v > 0, "a positive integer")
+_non_negative_int = number_type(int, lambda v: v >= 0, "an integer >= 0")
+_positive_float = number_type(float, lambda v: 0 < v < float("inf"), "a positive number")
 
 
 def _size(text: str) -> tuple[int, int]:

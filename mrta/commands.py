@@ -153,7 +153,8 @@ def _solve_parser(sub: argparse._SubParsersAction) -> None:
 def add_milp_options(p: argparse.ArgumentParser) -> None:
     cli = _cli()
     g = p.add_argument_group("the MILP (milp)")
-    g.add_argument("--gap", type=_fraction, metavar="G",
+    g.add_argument("--gap", type=cli.number_type(float, lambda v: 0 <= v < 1,
+                                                 "a number in [0, 1)"), metavar="G",
                    help="relative gap at which HiGHS stops and calls the result optimal "
                         "(default 1e-6)")
     g.add_argument("--threads", type=cli._positive_int, metavar="N", help="HiGHS threads")
@@ -163,16 +164,6 @@ def add_milp_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--backend", choices=("cvxpy", "highspy"),
                    help="how HiGHS is called (default cvxpy; highspy with --warm-start)")
     g.add_argument("--log", action="store_true", default=None, help="print HiGHS' log")
-
-
-def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}") from None
-    if not 0 <= value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}")
-    return value
 
 
 MILP_OPTIONS: list[Callable[[argparse.ArgumentParser], None]] = [add_milp_options]

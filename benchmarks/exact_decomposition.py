@@ -1,6 +1,6 @@
 """The exact decomposition on generated instances of the benchmark maps.
 
-    python benchmarks/exact.py [--tasks 8,10,12,14,16] [--time-limit 60]
+    python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
 
 For random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1, with 8 to 16 tasks
 (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks): status, cost,
