@@ -2,6 +2,7 @@
 
     python benchmarks/milp_scaling.py [--time-limit 60] [--families side,tasks,robots,battery]
     python benchmarks/milp_scaling.py --switches     # what each strengthening does to one model
+    python benchmarks/milp_scaling.py --seeds 1-5    # the base 8x8 case, seed by seed
 
 Instances are generated (seed 1 unless --seed): an 8x8 grid with 6 blocked cells, 5 tasks,
 3 robots, battery 24, service 2, costs 60/2/0.6, no waits, varied one parameter at a time.
@@ -39,6 +40,7 @@ def main() -> None:
     ap.add_argument("--families", default="side,tasks,robots,battery")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--switches", action="store_true")
+    ap.add_argument("--seeds", help="solve the base case for these seeds (e.g. 1-5) instead")
     ap.add_argument("--bare", action="store_true",
                     help="solve with every strengthening switched off (the direct model)")
     args = ap.parse_args()
@@ -46,22 +48,27 @@ def main() -> None:
         return switches(args.seed)
     opts = Options(prune=False, symmetry=False, robot_lower_bound=False, robot_upper_bound=False,
                    cutoff=False, routing_bound=False) if args.bare else Options()
+    if args.seeds:
+        from mrta.harness import parse_seeds
+
+        runs = [("seed", seed, dict(BASE), seed) for seed in parse_seeds(args.seeds)]
+    else:
+        runs = [(family, value, dict(BASE, **{family: value}), args.seed)
+                for family in args.families.split(",") for value in FAMILIES[family]]
     rows = []
-    for family in args.families.split(","):
-        for value in FAMILIES[family]:
-            params = dict(BASE, **{family: value})
-            inst = instance(args.seed, **params)
-            t0 = time.perf_counter()
-            sol = milp.solve(inst, time_limit=args.time_limit, options=opts)
-            total = time.perf_counter() - t0
-            st = sol.stats
-            highs = float(st.get("solve_s", 0.0))
-            overhead = float(st.get("build_s", 0.0)) + float(st.get("compile_s", 0.0))
-            rows.append([family, value, st.get("variables"), st.get("constraints"),
-                         st.get("robots"), st.get("build_s"), st.get("compile_s"), highs,
-                         round(total, 2), str(sol.status),
-                         None if sol.gap is None else f"{100 * sol.gap:.2f}%",
-                         f"{100 * overhead / highs:.1f}%" if highs > 0 else None])
+    for family, value, params, seed in runs:
+        inst = instance(seed, **params)
+        t0 = time.perf_counter()
+        sol = milp.solve(inst, time_limit=args.time_limit, options=opts)
+        total = time.perf_counter() - t0
+        st = sol.stats
+        highs = float(st.get("solve_s", 0.0))
+        overhead = float(st.get("build_s", 0.0)) + float(st.get("compile_s", 0.0))
+        rows.append([family, value, st.get("variables"), st.get("constraints"),
+                     st.get("robots"), st.get("build_s"), st.get("compile_s"), highs,
+                     round(total, 2), str(sol.status),
+                     None if sol.gap is None else f"{100 * sol.gap:.2f}%",
+                     f"{100 * overhead / highs:.1f}%" if highs > 0 else None])
     print_table(["family", "value", "variables", "constraints", "robot copies", "build s",
                  "compile s", "HiGHS s", "total s", "status", "gap", "build+compile/HiGHS"],
                 rows)

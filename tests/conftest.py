@@ -8,7 +8,7 @@ import pytest
 
 import mrta
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parent.parent  # the project
 INSTANCES = ROOT / "instances"
 SMALL = sorted((INSTANCES / "small").glob("*.toml"))
 PAPER = INSTANCES / "paper" / "li2017-open.toml"

@@ -147,11 +147,12 @@ def test_hybrid_ga_finds_the_routing_optimum_of_the_paper_instance(paper):
         assert (sol.objective, sol.robots_used, sol.distance, sol.collisions) == (244, 2, 62, 0)
 
 
-def test_brute_force_agrees_with_the_small_optima_table(small):
-    """The table the GA tests read is the exhaustive search's."""
+def test_the_optima_table_is_the_exhaustive_searchs(small):
+    """Every row of instances/optima.csv (made by tests/make_optima.py) is recomputed."""
     known = optima()
-    for name in ("corridor-3x3", "detour-4x4", "open-3x3"):
-        assert brute_force_optimum(small[name]) == pytest.approx(known[name])
+    assert set(known) == set(small)
+    for name, inst in small.items():
+        assert brute_force_optimum(inst) == pytest.approx(known[name]), name
 
 
 @pytest.mark.parametrize("module", [ga, hga])
