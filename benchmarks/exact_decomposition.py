@@ -37,7 +37,7 @@ def main() -> None:
             t0 = time.perf_counter()
             sol = exact.solve(inst, time_limit=args.time_limit)
             seconds = time.perf_counter() - t0
-            if not mrta.validate(inst, sol).feasible:
+            if sol.status.has_solution and not mrta.validate(inst, sol).feasible:
                 raise SystemExit(f"{inst.name}: invalid solution")
             if sol.status == mrta.Status.OPTIMAL and seconds <= args.time_limit:
                 largest[name] = max(largest.get(name, 0), n)

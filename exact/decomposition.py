@@ -15,13 +15,16 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
 import milp
 from exact.master import Master, Partition
 from milp import build, extract, solve_model, start_vector
 from mrta.instance import Instance
 from mrta.planner import joint_cost, plan_all
 from mrta.routes import PathBook
-from mrta.routing_bound import MAX_TASKS
+from mrta.routing_bound import MAX_TASKS, routing_optimum, subset_tours
+from mrta.routing_bound import tour_order as order_of
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
@@ -46,16 +49,42 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
     stats: dict[str, Any] = {"iterations": 0, "planner_exact": 0, "milp_calls": 0}
     if inst.n_tasks > MAX_TASKS:
         return _too_many_tasks(inst, t0, time_limit, stats)
-    master = Master(inst, threads=threads)
+    tours = subset_tours(inst)
+    tried: list[Partition] = []
     book = PathBook(inst)
     best: Solution | None = None
     best_cost = float("inf")
     open_bound = float("inf")  # least proven bound of partitions left unresolved at the limit
     bound: float | None = None
     status = Status.FEASIBLE
+    # the cheapest partition by dynamic programming over subsets; the set-partitioning MILP
+    # is built only if the loop has to go on past it
+    try:
+        first = routing_optimum(inst, tours)
+        pending: Partition | None = Partition(first.cost, first.subsets)
+        floor = first.cost  # the cheapest partition: a bound on every solution
+    except ValueError:
+        pending, floor = None, float("inf")
+    master: Master | None = None
+    stats["iterations"] = 0
     while True:
-        p = master.next()
-        stats["iterations"] = master.iterations
+        if best_cost <= floor + TOL * max(1.0, floor):
+            bound = floor  # the incumbent meets the routing relaxation itself
+            break
+        if pending is not None:
+            p: Partition | None = pending
+            pending = None
+        else:
+            if master is None:
+                master = Master(inst, threads=threads, tours=tours)
+                for done in tried:
+                    master.exclude(done)
+            left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+            p = master.next(time_limit=left)
+            if p is None and master.timed_out:
+                bound = min(master.last_bound, open_bound, best_cost)
+                break
+        stats["iterations"] += 1
         if p is None:  # every partition tried
             bound = min(best_cost, open_bound)
             break
@@ -65,20 +94,24 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
         if deadline is not None and time.perf_counter() > deadline:
             bound = min(p.value, open_bound)
             break
-        sol, exact_value, lower = _subproblem(inst, master, book, p, best_cost, deadline, stats,
-                                              threads, log)
+        sol, exact_value, lower = _subproblem(inst, tours[1], book, p, best_cost, deadline,
+                                              stats, threads, log)
         if sol is not None and float(sol.objective or 0) < best_cost - 1e-9:
             best, best_cost = sol, float(sol.objective or 0)
         if not exact_value:
             open_bound = min(open_bound, lower)  # P may still hide something down to ``lower``
-        master.exclude(p)
+        tried.append(p)
+        if master is not None:
+            master.exclude(p)
     runtime = time.perf_counter() - t0
-    stats["master_columns"] = len(master.columns)
+    stats["master_columns"] = None if master is None else len(master.columns)
+    if np.isfinite(floor):  # the routing relaxation bounds everything, whatever else is known
+        bound = floor if bound is None or not np.isfinite(bound) else max(bound, floor)
     if best is None:
-        st = Status.INFEASIBLE if bound is not None and bound == float("inf") and p is None \
-            else Status.NO_SOLUTION
-        return Solution(inst.name, "exact", st, bound=None if bound in (None, float("inf"))
-                        else bound, runtime_s=runtime, stats=stats)
+        proven = not np.isfinite(floor)  # no partition at all within battery and fleet
+        bound = None if bound is None or not np.isfinite(bound) else bound
+        return Solution(inst.name, "exact", Status.INFEASIBLE if proven else Status.NO_SOLUTION,
+                        bound=bound, runtime_s=runtime, stats=stats)
     assert bound is not None
     bound = min(bound, best_cost)
     if best_cost - bound <= TOL * max(1.0, best_cost):
@@ -88,11 +121,11 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
     return best
 
 
-def _subproblem(inst: Instance, master: Master, book: PathBook, p: Partition,
+def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
                 incumbent: float, deadline: float | None, stats: dict[str, Any],
                 threads: int | None, log: bool) -> tuple[Solution | None, bool, float]:
     """(best solution found for P, whether P's value is now known exactly, P's lower bound)."""
-    orders = [master.order(s) for s in p.subsets]
+    orders = [order_of(inst, table, s) for s in p.subsets]
     cells = [[inst.tasks[j - 1] for j in r] for r in orders]
     paths = plan_all(inst, cells, [book.path(r) for r in orders])
     planned = _solution(inst, cells, paths)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta.instance import Instance
-from mrta.routing_bound import MAX_TASKS, subset_tours
+from mrta.routing_bound import MAX_TASKS, subset_tours, tour_order
 
 
 @dataclass(frozen=True)
@@ -23,7 +23,8 @@ class Partition:
 
 
 class Master:
-    def __init__(self, inst: Instance, threads: int | None = None):
+    def __init__(self, inst: Instance, threads: int | None = None,
+                 tours: tuple[np.ndarray, np.ndarray] | None = None):
         import highspy
 
         from milp.solver import quiet
@@ -32,7 +33,7 @@ class Master:
             raise ValueError(f"{inst.n_tasks} tasks: the master enumerates task subsets and "
                              f"stops at {MAX_TASKS}")
         self.inst = inst
-        moves, self.table = subset_tours(inst)
+        moves, self.table = tours if tours is not None else subset_tours(inst)
         self.columns = np.flatnonzero(np.isfinite(moves))
         self.columns = self.columns[self.columns > 0]
         self.cost = inst.fixed_cost + inst.distance_cost * moves[self.columns]
@@ -55,14 +56,25 @@ class Master:
         h.addRow(-inf, float(inst.robots), m, fleet, np.ones(m))
         self.h, self.inf = h, inf
         self.iterations = 0
+        self.timed_out = False
+        self.last_bound = -inf
 
-    def next(self) -> Partition | None:
-        """The cheapest partition not cut off yet, or None when none is left."""
+    def next(self, time_limit: float | None = None) -> Partition | None:
+        """The cheapest partition not cut off yet, or None when none is left (or, with
+        ``timed_out`` set, when the time ran out first; ``last_bound`` then bounds every
+        partition left)."""
         import highspy
 
+        self.h.setOptionValue("time_limit", float("inf") if time_limit is None else time_limit)
         self.h.run()
         self.iterations += 1
-        if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        status = self.h.getModelStatus()
+        self.timed_out = status == highspy.HighsModelStatus.kTimeLimit
+        if self.timed_out:
+            dual = float(self.h.getInfo().mip_dual_bound)
+            self.last_bound = dual if np.isfinite(dual) else -self.inf
+            return None
+        if status != highspy.HighsModelStatus.kOptimal:
             return None
         x = np.asarray(self.h.getSolution().col_value)
         chosen = np.flatnonzero(x > 0.5)
@@ -76,6 +88,4 @@ class Master:
 
     def order(self, subset: int) -> list[int]:
         """The visiting order (task points 1..n) of a subset's shortest tour."""
-        from mrta.routing_bound import _order
-
-        return _order(self.inst, self.table, subset)
+        return tour_order(self.inst, self.table, subset)

@@ -23,6 +23,7 @@ MAX_TASKS = 16
 class RoutingOptimum:
     cost: float  # fixed cost per tour plus distance cost along shortest paths
     routes: list[list[int]]  # task points (1..n) in visiting order, one list per robot
+    subsets: tuple[int, ...] = ()  # the same tours as bitmasks (bit j = task point j+1)
 
 
 def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
@@ -52,13 +53,15 @@ def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
     return moves, h
 
 
-def routing_optimum(inst: Instance) -> RoutingOptimum:
-    """The exact routing relaxation (see the module docstring)."""
+def routing_optimum(inst: Instance,
+                    tours: tuple[np.ndarray, np.ndarray] | None = None) -> RoutingOptimum:
+    """The exact routing relaxation (see the module docstring); ``tours`` reuses the result
+    of :func:`subset_tours`."""
     n = inst.n_tasks
     if n > MAX_TASKS:
         raise ValueError(f"the routing relaxation enumerates subsets: {n} tasks is more than "
                          f"{MAX_TASKS}")
-    moves, h = subset_tours(inst)
+    moves, h = tours if tours is not None else subset_tours(inst)
     full = 1 << n
     fleet = min(inst.robots, n)
     cost = inst.fixed_cost + inst.distance_cost * moves  # per feasible subset
@@ -90,17 +93,18 @@ def routing_optimum(inst: Instance) -> RoutingOptimum:
     r = int(np.argmin(best[:, full - 1]))
     if not np.isfinite(best[r, full - 1]):
         raise ValueError("no set of tours within the battery and the fleet serves every task")
-    routes = []
+    routes, chosen = [], []
     mask = full - 1
     while mask:
         sub = int(choice[r, mask])
-        routes.append(_order(inst, h, sub))
+        routes.append(tour_order(inst, h, sub))
+        chosen.append(sub)
         mask ^= sub
         r -= 1
-    return RoutingOptimum(float(best[:, full - 1].min()), routes)
+    return RoutingOptimum(float(best[:, full - 1].min()), routes, tuple(sorted(chosen)))
 
 
-def _order(inst: Instance, h: np.ndarray, subset: int) -> list[int]:
+def tour_order(inst: Instance, h: np.ndarray, subset: int) -> list[int]:
     """The visiting order of a subset's shortest tour, from the Held-Karp table."""
     d = inst.paths.matrix.astype(np.float64)
     n = inst.n_tasks

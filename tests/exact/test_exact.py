@@ -77,3 +77,20 @@ def test_beyond_the_enumeration_it_says_so_and_claims_no_proof():
     assert "more than the 16" in sol.stats["fallback"]
     assert sol.bound is not None and sol.bound < sol.objective
     assert mrta.validate(inst, sol).feasible
+
+
+def test_no_partition_within_battery_and_fleet_is_proven_infeasible():
+    import tomllib
+
+    from mrta.instance import instance_from_dict
+
+    inst = instance_from_dict(tomllib.loads(
+        'name = "tri"\n[grid]\nwidth = 3\nheight = 3\nblocked = []\n[depot]\ncell = 5\n'
+        '[tasks]\ncells = [1, 3, 9]\n[robots]\ncount = 1\nbattery = 11\n'))
+    sol = exact.solve(inst)
+    assert sol.status == Status.INFEASIBLE and sol.routes == []
+
+
+def test_the_first_partition_comes_from_the_subset_dp_without_building_the_master(paper):
+    sol = exact.solve(paper)
+    assert sol.stats["master_columns"] is None and sol.stats["iterations"] == 1
