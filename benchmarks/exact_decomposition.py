@@ -11,6 +11,7 @@ within the time limit on each map.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 from _common import print_table, shared_map
@@ -41,6 +42,8 @@ def main() -> None:
                 raise SystemExit(f"{inst.name}: invalid solution")
             if sol.status == mrta.Status.OPTIMAL and seconds <= args.time_limit:
                 largest[name] = max(largest.get(name, 0), n)
+            print(f"  {name} {n} tasks: {sol.status} {sol.objective} bound {sol.bound} "
+                  f"({seconds:.1f} s)", file=sys.stderr, flush=True)
             rows.append([name, n, str(sol.status), sol.objective, sol.bound,
                          None if sol.gap is None else f"{100 * sol.gap:.2f}%",
                          sol.robots_used, sol.collisions, sol.stats.get("iterations"),

@@ -29,6 +29,9 @@ from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
 TOL = 1e-6
+# HiGHS does not watch the clock in every phase; past this many columns a restricted MILP can
+# overrun the time limit by minutes, so such a partition is left unresolved (bound v(P))
+MAX_SUBPROBLEM_COLUMNS = 150_000
 
 
 def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | None = None,
@@ -138,6 +141,9 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
     tasks = [frozenset(j - 1 for j in r) for r in orders]
     cutoff = min(incumbent, cost) + TOL * max(1.0, min(incumbent, cost))
     model = build(inst, options=milp.Options(), assignment=tasks, cutoff=cutoff, floor=p.value)
+    if model.n_columns > MAX_SUBPROBLEM_COLUMNS:
+        stats["milp_skipped"] = stats.get("milp_skipped", 0) + 1
+        return planned, False, p.value
     start = start_vector(model, planned, ordered=True) if cost <= cutoff else None
     raw = solve_model(model, backend="highspy", time_limit=remaining, threads=threads, log=log,
                       start=start)
