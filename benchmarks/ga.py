@@ -2,10 +2,11 @@
 
     python benchmarks/ga.py [--seeds 30] [--budget-40 3] [--budget-60 6]
 
-On li2017-open each GA runs with its defaults (the paper's 50 x 100 for ga). On the generated
-instances both get the same budget in seconds and run until it ends (hga also stops after 25
-generations without improvement). Prints median run time, mean / best / worst cost,
-mean collisions, and the gap to a lower bound where one is known.
+On li2017-open each GA runs with its defaults (the paper's 50 x 100 for ga), and the mean gap
+is to the optimum that ``exact`` proves. On the generated instances both get the same budget in
+seconds and run until it ends (hga also stops after 25 generations without improvement); no
+proven bound is known for them (more than 16 tasks). Prints median run time, mean / best /
+worst cost, mean collisions, runs at the best cost, and the mean gap where a bound is known.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 
 from _common import ROOT, print_table, shared_map
 
+import exact
 import mrta
 from heuristics import ga, hga
 from heuristics.hga import hga_params
@@ -34,8 +36,11 @@ def cases(args: argparse.Namespace) -> list[tuple[mrta.Instance, float | None, f
     w60 = generate_instance(map_path=shared_map("warehouse-10-20-10-2-1.map"), tasks=60,
                             robots=30, battery=400, seed=1, allow_wait=True,
                             conflicts=("vertex", "swap"), name="warehouse-t60-wait-swap")
-    return [(paper, None, args.paper_bound), (r40, args.budget_40, None),
-            (w60, args.budget_60, None)]
+    bound = exact.solve(paper, time_limit=60)  # proven: li2017-open's optimum
+    paper_bound = bound.bound if bound.status == mrta.Status.OPTIMAL else None
+    everything = [(paper, None, paper_bound), (r40, args.budget_40, None),
+                  (w60, args.budget_60, None)]
+    return [c for c in everything if not args.instances or c[0].name in args.instances]
 
 
 def run(module: Any, inst: mrta.Instance, seed: int, budget: float | None) -> mrta.Solution:
@@ -51,8 +56,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=30)
     ap.add_argument("--budget-40", type=float, default=3.0)
     ap.add_argument("--budget-60", type=float, default=6.0)
-    ap.add_argument("--paper-bound", type=float, default=None,
-                    help="a proven lower bound for li2017-open (e.g. from --method exact)")
+    ap.add_argument("--instances", nargs="*", help="only these instance names")
     args = ap.parse_args()
     rows = []
     for inst, budget, bound in cases(args):
@@ -76,7 +80,9 @@ def main() -> None:
     print_table(["instance", "method", "budget", "median s", "mean cost", "best", "worst",
                  "mean coll.", "runs at best", "mean gap"], rows)
     by = {(r[0], r[1]): r[4] for r in rows}
-    for inst, _, _ in cases(args)[1:]:
+    for inst, budget, _ in cases(args):
+        if budget is None:
+            continue
         g, h = by[(inst.name, "ga")], by[(inst.name, "hga")]
         print(f"{inst.name}: hga mean cost {100 * (g - h) / g:.1f}% below ga")
 
