@@ -94,7 +94,7 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
     model = build(instance, robots=robots, options=opts, cutoff=cutoff, floor=floor)
     start = None
     if backend == "highspy" and incumbent is not None:
-        start = _start_vector(model, incumbent)
+        start = start_vector(model, incumbent)
     if backend not in ("cvxpy", "highspy"):
         raise MrtaError(f"unknown MILP back end {backend!r}: use cvxpy or highspy")
     if backend == "cvxpy" and warm_start is not None:
@@ -146,12 +146,6 @@ def solve_model(model: TimeExpandedModel, *, backend: str = "cvxpy",
         if backend == "cvxpy":
             return _solve_cvxpy(model, time_limit, mip_rel_gap, threads, log)
         return _solve_highspy(model, time_limit, mip_rel_gap, threads, log, start)
-
-
-def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
-    """A solution as a column vector of ``model`` (for a MIP start); ``ordered`` keeps the
-    routes in their order (robot k = route k), as an assignment model needs."""
-    return _start_vector(model, sol, ordered)
 
 
 @contextlib.contextmanager
@@ -352,8 +346,9 @@ def extract(model: TimeExpandedModel, x: np.ndarray) -> list[Route]:
     return routes
 
 
-def _start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
-    """A column vector for a solution, robots ordered as the symmetry breaking wants."""
+def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
+    """A solution as a column vector of ``model`` (for a MIP start), robots ordered as the
+    symmetry breaking wants; ``ordered`` keeps route k as robot k (an assignment model)."""
     inst = model.instance
     index = {c: i for i, c in enumerate(inst.tasks)}
     routes = list(sol.routes) if ordered else sorted(
