@@ -21,11 +21,11 @@ import milp
 from exact.master import Master, Partition
 from milp import build, extract, solve_model, start_vector
 from mrta.instance import Instance
-from mrta.planner import joint_cost, plan_all
+from mrta.planner import planned_solution
 from mrta.routes import PathBook
 from mrta.routing_bound import MAX_TASKS, routing_optimum, subset_tours
 from mrta.routing_bound import tour_order as order_of
-from mrta.solution import Route, Solution, Status
+from mrta.solution import Solution, Status
 from mrta.validate import certify
 
 TOL = 1e-6
@@ -129,10 +129,8 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
                 threads: int | None, log: bool) -> tuple[Solution | None, bool, float]:
     """(best solution found for P, whether P's value is now known exactly, P's lower bound)."""
     orders = [order_of(inst, table, s) for s in p.subsets]
-    cells = [[inst.tasks[j - 1] for j in r] for r in orders]
-    paths = plan_all(inst, cells, [book.path(r) for r in orders])
-    planned = _solution(inst, cells, paths)
-    cost = inst.fixed_cost * len(cells) + joint_cost(inst, paths)
+    planned = planned_solution(inst, orders, "exact", book)
+    cost = float(planned.objective or 0)
     if cost <= p.value + TOL * max(1.0, p.value):
         stats["planner_exact"] += 1
         return planned, True, cost
@@ -161,11 +159,6 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
         if float(sol.objective or 0) < cost:
             return sol, False, lower
     return planned, False, lower
-
-
-def _solution(inst: Instance, cells: list[list[int]], paths: list[list[int]]) -> Solution:
-    return certify(inst, Solution(inst.name, "exact", Status.FEASIBLE, [
-        Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))
 
 
 def _too_many_tasks(inst: Instance, t0: float, time_limit: float | None,

@@ -24,7 +24,7 @@ from heuristics.ga import PaperEvaluator, to_solution
 from heuristics.local_search import LocalSearch
 from heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
-from mrta.planner import joint_cost, plan_all
+from mrta.planner import planned_solution
 from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
@@ -89,14 +89,11 @@ def solve(instance: Instance, *, seed: int, params: GAParams | None = None,
             break
         started = time.perf_counter()
         routes = [list(r) for r in cand.routes]
-        paths = [book.path(r) for r in routes]
-        if cand.collisions:
-            cells = [[instance.tasks[j - 1] for j in r] for r in routes]
-            paths = plan_all(instance, cells, paths)
-            planned += 1
-        cost = instance.fixed_cost * len(routes) + joint_cost(instance, paths)
+        sol = planned_solution(instance, routes, "hga", book)
+        planned += cand.collisions > 0  # the planner runs where the shortest legs collide
+        cost = float(sol.objective or 0)
         if best is None or cost < best[0] - 1e-9:
-            best = (cost, routes, paths)
+            best = (cost, routes, [list(r.path) for r in sol.routes])
         last = time.perf_counter() - started
     if best is None:
         return to_solution(instance, "hga", seed, [], [], result, time.perf_counter() - t0,

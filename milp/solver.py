@@ -22,8 +22,8 @@ from milp.model import DEPART, RETURN, Options, TimeExpandedModel, build, robots
 from mrta.collisions import positions
 from mrta.errors import MrtaError
 from mrta.instance import Instance
-from mrta.planner import best_collisions, plan_all
-from mrta.routes import PathBook, nearest_neighbour_routes
+from mrta.planner import planned_solution
+from mrta.routes import nearest_neighbour_routes
 from mrta.routing_bound import MAX_TASKS, routing_optimum
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify, validate
@@ -68,7 +68,7 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
             relaxed = None
         if relaxed is not None:
             floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs
-            candidate = _along_shortest_legs(instance, relaxed.routes)
+            candidate = planned_solution(instance, relaxed.routes, "incumbent")
             if incumbent is None or float(candidate.objective or 0) < float(
                     incumbent.objective or 0):
                 incumbent = candidate
@@ -84,6 +84,10 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
     if robots is None and incumbent is not None and cost is not None and opts.robot_upper_bound:
         robots = max(robots_upper_bound(instance, cost), incumbent.robots_used or 1)
     backend = backend or ("highspy" if warm_start is not None else "cvxpy")
+    if backend not in ("cvxpy", "highspy"):
+        raise MrtaError(f"unknown MILP back end {backend!r}: use cvxpy or highspy")
+    if backend == "cvxpy" and warm_start is not None:
+        raise MrtaError("cvxpy does not pass a MIP start to HiGHS: use backend='highspy'")
     # cvxpy cannot hand HiGHS a MIP start, so there HiGHS is asked for a solution strictly
     # better than the incumbent (by its relative gap): "infeasible" then proves the incumbent
     # optimal. highspy gets the incumbent as its start and a cutoff just above it.
@@ -95,10 +99,6 @@ def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
     start = None
     if backend == "highspy" and incumbent is not None:
         start = start_vector(model, incumbent)
-    if backend not in ("cvxpy", "highspy"):
-        raise MrtaError(f"unknown MILP back end {backend!r}: use cvxpy or highspy")
-    if backend == "cvxpy" and warm_start is not None:
-        raise MrtaError("cvxpy does not pass a MIP start to HiGHS: use backend='highspy'")
     raw = solve_model(model, backend=backend, time_limit=time_limit, mip_rel_gap=mip_rel_gap,
                       threads=threads, log=log, start=start)
     stats = {"backend": backend, "build_s": round(model.build_seconds, 4), **model.stats,
@@ -171,19 +171,7 @@ def routing_incumbent(instance: Instance) -> Solution | None:
     routes = nearest_neighbour_routes(instance)
     if len(routes) > instance.robots:
         return None
-    return _along_shortest_legs(instance, routes)
-
-
-def _along_shortest_legs(instance: Instance, routes: list[list[int]]) -> Solution:
-    """Routes along shortest legs; where they collide, re-planned by the space-time planner."""
-    book = PathBook(instance)
-    cells = [[instance.tasks[j - 1] for j in r] for r in routes]
-    paths = [book.path(r) for r in routes]
-    if best_collisions(instance, paths):
-        paths = plan_all(instance, cells, paths)
-    sol = Solution(instance.name, "incumbent", Status.FEASIBLE, [
-        Route(tuple(c), tuple(p)) for c, p in zip(cells, paths, strict=True)])
-    return certify(instance, sol)
+    return planned_solution(instance, routes, "incumbent")
 
 
 def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, gap: float,

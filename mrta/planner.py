@@ -18,7 +18,9 @@ import numpy as np
 
 from mrta.collisions import count_collisions, positions
 from mrta.instance import Instance
-from mrta.routes import route_moves
+from mrta.routes import PathBook, route_moves
+from mrta.solution import Route, Solution, Status
+from mrta.validate import certify
 
 EPS = 1e-7  # per time step: among equal costs, return earlier
 
@@ -103,6 +105,8 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
     depot_nbrs = nb[depot][nb[depot] >= 0]
     best_end, end_t, end_cell = np.inf, -1, -1
 
+    vertex_pen = pen if inst.vertex_conflicts else 0.0
+
     def collide(t: int) -> np.ndarray:
         return pen * occ[t] if inst.vertex_conflicts else zero
 
@@ -110,7 +114,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         if m and s > 0:  # a service of task k+1 starting now ends at t + s
             for k, j in enumerate(tasks):
                 if np.isfinite(cost[k, j]) and t + s <= horizon:
-                    stay = sum(float(collide(q)[j]) for q in range(t + 1, t + s + 1)) + EPS * s
+                    stay = vertex_pen * float(occ[t + 1 : t + s + 1, j].sum()) + EPS * s
                     pending.setdefault(t + s, []).append((k + 1, float(cost[k, j]) + stay))
         # back onto the depot from a neighbour: the route ends (every task served)
         if depot_nbrs.size:
@@ -220,7 +224,7 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
             c = joint_cost(inst, candidate)
             if c < best - 1e-9:
                 current, best, improved = candidate, c, True
-        if not improved or best_collisions(inst, current) == 0:
+        if not improved or total_collisions(inst, current) == 0:
             break
     return current
 
@@ -242,9 +246,22 @@ def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) ->
 def joint_cost(inst: Instance, paths: Sequence[Sequence[int]]) -> float:
     """Distance cost of all moves plus the penalty of all collisions (fixed cost left out)."""
     moves = sum(int(np.count_nonzero(np.diff(np.asarray(p)))) for p in paths)
-    return inst.distance_cost * moves + inst.penalty * best_collisions(inst, paths)
+    return inst.distance_cost * moves + inst.penalty * total_collisions(inst, paths)
 
 
-def best_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
+def total_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
     vertex, swap = count_collisions(positions(paths, inst.depot), inst.depot, inst.conflicts)
     return vertex + swap
+
+
+def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
+                     book: PathBook | None = None) -> Solution:
+    """Routes (task points 1..n, in order) along shortest legs, re-planned by the space-time
+    planner where those legs collide; checked by the validator (objective = its cost)."""
+    book = book or PathBook(inst)
+    cells = [[inst.tasks[j - 1] for j in r] for r in routes]
+    paths = [book.path(r) for r in routes]
+    if total_collisions(inst, paths):
+        paths = plan_all(inst, cells, paths)
+    return certify(inst, Solution(inst.name, method, Status.FEASIBLE, [
+        Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))
