@@ -129,7 +129,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError("--blocked-ratio goes with --size, not with --map")
     inst = generate_instance(
         tasks=args.tasks, robots=args.robots, battery=args.battery, seed=args.seed,
-        map_path=args.map, size=args.size, blocked_ratio=args.blocked_ratio,
+        map_path=args.map, scen_path=args.scen, size=args.size, blocked_ratio=args.blocked_ratio,
         service_time=args.service_time, connectivity=args.connectivity,
         allow_wait=args.allow_wait, conflicts=args.conflicts, name=args.name)
     text = inst.to_toml()
@@ -197,6 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
     where = gen.add_mutually_exclusive_group(required=True)
     where.add_argument("--map", metavar="FILE.map", help="a MovingAI map for the grid")
     where.add_argument("--size", type=_size, metavar="WxH", help="a random grid of this size")
+    gen.add_argument("--scen", metavar="FILE.scen",
+                     help="with --map: a MovingAI scenario; the depot is the start of its first "
+                          "row, the tasks the goals of its rows in order (skipping the depot and "
+                          "repeats)")
     gen.add_argument("--blocked-ratio", type=float, default=0.0, metavar="R",
                      help="with --size: block round(R*W*H) random cells (default 0)")
     gen.add_argument("--tasks", type=_positive_int, required=True, metavar="N")

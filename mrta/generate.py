@@ -16,7 +16,8 @@ from mrta.movingai import read_map
 
 
 def generate_instance(*, tasks: int, robots: int, battery: int, seed: int,
-                      map_path: str | Path | None = None, size: tuple[int, int] | None = None,
+                      map_path: str | Path | None = None, scen_path: str | Path | None = None,
+                      size: tuple[int, int] | None = None,
                       blocked_ratio: float = 0.0, service_time: int = 2, connectivity: int = 8,
                       allow_wait: bool = False, conflicts: Sequence[str] = ("vertex",),
                       fixed_cost: float = 60.0, distance_cost: float = 2.0,

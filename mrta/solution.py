@@ -58,6 +58,7 @@ class Solution:
     distance: int | None = None
     collisions: int | None = None
     runtime_s: float | None = None
+    proof: str | None = None  # with OPTIMAL: the argument that proves it (SPEC §4)
     stats: dict[str, Any] = field(default_factory=dict)
     history: list[tuple[float, float]] = field(default_factory=list)
 
@@ -73,7 +74,7 @@ class Solution:
             "instance": self.instance, "method": self.method, "seed": self.seed,
             "status": str(self.status), "objective": self.objective, "bound": self.bound,
             "robots_used": self.robots_used, "distance": self.distance,
-            "collisions": self.collisions, "runtime_s": self.runtime_s,
+            "collisions": self.collisions, "runtime_s": self.runtime_s, "proof": self.proof,
             "routes": [{"tasks": [c + 1 for c in r.tasks], "path": [c + 1 for c in r.path]}
                        for r in self.routes],
         }
@@ -115,7 +116,7 @@ def solution_from_dict(data: Any) -> Solution:
     if not isinstance(data, dict):
         raise SolutionError("expected a JSON object")
     known = {"instance", "method", "seed", "status", "objective", "bound", "robots_used",
-             "distance", "collisions", "runtime_s", "routes", "stats"}
+             "distance", "collisions", "runtime_s", "proof", "routes", "stats"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise SolutionError(f"{unknown[0]}: unknown field; expected one of {sorted(known)}")
@@ -160,7 +161,7 @@ def solution_from_dict(data: Any) -> Solution:
         bound=_float(opt("bound", number)), seed=opt("seed", int),
         robots_used=opt("robots_used", int), distance=opt("distance", int),
         collisions=opt("collisions", int), runtime_s=_float(opt("runtime_s", number)),
-        stats=stats)
+        proof=opt("proof", str), stats=stats)
 
 
 def _float(v: Any) -> float | None:
