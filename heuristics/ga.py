@@ -8,14 +8,17 @@ cost + lambda * CN (equations (18)-(19)); selection, crossover, mutation; elitis
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from heuristics.search import INFEASIBLE, GAParams, GeneticSearch, Individual, SearchResult
 from mrta.collisions import count_collisions, positions
 from mrta.instance import Instance
+from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook, Routes, greedy_cut, routing_cost
 from mrta.solution import Route, Solution, Status
 from mrta.stop import MaxGenerations, Stop
@@ -75,29 +78,67 @@ def to_solution(inst: Instance, method: str, seed: int, routes: Sequence[Sequenc
     return certify(inst, sol)
 
 
-def solve(instance: Instance, *, seed: int, params: GAParams | None = None,
-          stop: Stop | None = None, time_limit: float | None = None,
-          on_generation: Callable[[int, float], None] | None = None) -> Solution:
+def with_overrides(params: GAParams, overrides: dict[str, Any]) -> GAParams:
+    """``params`` with some fields replaced (the method's options), checked."""
+    unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(GAParams)})
+    if unknown:
+        raise TypeError(f"unknown GA parameter {unknown[0]!r}")
+    params = dataclasses.replace(params, **overrides)
+    params.check()
+    return params
+
+
+def progress_reporter(inst: Instance, method: str, seed: int, book: PathBook,
+                      on_progress: OnProgress | None
+                      ) -> Callable[[int, Individual], None] | None:
+    """Tell ``on_progress`` of each generation's best; its ``plan`` builds that individual's
+    checked plan along the shortest legs, on demand (so Ctrl-C can still write it)."""
+    if on_progress is None:
+        return None
+
+    def report(generation: int, best: Individual) -> None:
+        def plan() -> Solution:
+            routes = [list(r) for r in best.routes]
+            return certify(inst, Solution(
+                instance=inst.name, method=method, seed=seed, status=Status.FEASIBLE,
+                routes=[Route(tuple(inst.tasks[j - 1] for j in r), tuple(book.path(r)))
+                        for r in routes]))
+
+        on_progress(Progress(generation, best.fitness if best.feasible else None,
+                             robots=len(best.routes), collisions=best.collisions,
+                             plan=plan if best.feasible else None))
+
+    return report
+
+
+def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
+          params: GAParams | None = None, stop: Stop | None = None,
+          on_progress: OnProgress | None = None, **overrides: Any) -> Solution:
     """Run the paper's GA once.
 
     Parameters
     ----------
     seed
         seeds the run's one ``numpy.random.Generator``: same seed, same result and history.
+    time_limit
+        seconds: the search ends then, whatever ``stop`` says (checked between evaluations).
     params
         population, generations and operators (:class:`GAParams`; defaults are the paper's).
     stop
         a stopping criterion; default ``params.generations`` generations.
-    time_limit
-        seconds: the search ends then, whatever ``stop`` says (checked between evaluations).
+    on_progress
+        called after every generation with a :class:`mrta.progress.Progress`.
+    overrides
+        fields of :class:`GAParams` to change (the method's options: ``population=80``).
     """
     t0 = time.perf_counter()
-    params = params or GAParams()
+    params = with_overrides(params or GAParams(), overrides)
     rng = np.random.default_rng(seed)
     evaluate = PaperEvaluator(instance, greedy_cut)
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng)
     deadline = None if time_limit is None else t0 + time_limit
-    result = search.run(stop or default_stop(params), on_generation, deadline=deadline)
+    report = progress_reporter(instance, "ga", seed, evaluate.book, on_progress)
+    result = search.run(stop or default_stop(params), report, deadline=deadline)
     best = result.best
     routes = [list(r) for r in best.routes]
     paths = [evaluate.book.path(r) for r in routes]

@@ -15,16 +15,17 @@ collision-aware path planning.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from heuristics.ga import PaperEvaluator, to_solution
+from heuristics.ga import PaperEvaluator, progress_reporter, to_solution, with_overrides
 from heuristics.local_search import LocalSearch
 from heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
 from mrta.planner import planned_solution
+from mrta.progress import OnProgress
 from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
@@ -58,16 +59,17 @@ class HybridEvaluator:
         return hit
 
 
-def solve(instance: Instance, *, seed: int, params: GAParams | None = None,
-          stop: Stop | None = None, time_limit: float | None = None, candidates: int = 5,
-          on_generation: Callable[[int, float], None] | None = None) -> Solution:
+def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
+          params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
+          on_progress: OnProgress | None = None, **overrides: Any) -> Solution:
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
 
     The default stop: ``params.generations`` generations, 25 without improvement, or
-    ``time_limit`` seconds, whichever comes first.
+    ``time_limit`` seconds, whichever comes first. ``overrides`` change fields of the
+    :class:`GAParams` (the method's options); ``on_progress`` hears of every generation.
     """
     t0 = time.perf_counter()
-    params = params or hga_params()
+    params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
     evaluate = HybridEvaluator(instance)
     if stop is None:
@@ -76,7 +78,8 @@ def solve(instance: Instance, *, seed: int, params: GAParams | None = None,
     if time_limit is not None:  # leave a quarter of the budget for the path planning
         deadline = t0 + 0.75 * time_limit
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
-    result = search.run(stop, on_generation, deadline=deadline)
+    report = progress_reporter(instance, "hga", seed, evaluate.paper.book, on_progress)
+    result = search.run(stop, report, deadline=deadline)
     pool = sorted({x.routes: x for x in [result.best, *result.population] if x.feasible}.values(),
                   key=lambda x: x.fitness)[:candidates]
     best: tuple[float, Routes, list[list[int]]] | None = None

@@ -96,14 +96,19 @@ class GeneticSearch:
     def _random(self) -> Individual:
         return self._eval(self.rng.permutation(np.arange(1, self.n + 1)))
 
-    def run(self, stop: Stop, on_generation: Callable[[int, float], None] | None = None,
+    def run(self, stop: Stop, on_generation: Callable[[int, Individual], None] | None = None,
             deadline: float | None = None) -> SearchResult:
         """Evolve until ``stop`` says so; past ``deadline`` (a ``time.perf_counter`` value) the
-        generation under way is cut short and the search ends."""
+        generation under way is cut short and the search ends. ``on_generation`` sees the
+        best individual after every generation."""
         t0 = time.perf_counter()
         stop.reset()
         p = self.params
-        pop = [self._random() for _ in range(p.population)]
+        pop = [self._random()]
+        while len(pop) < p.population and not _past(deadline):
+            pop.append(self._random())
+        if len(pop) < p.population:  # out of time: the first generation is what there is
+            pop += [pop[k % len(pop)] for k in range(p.population - len(pop))]
         history: list[tuple[float, float]] = []
         best = min(pop, key=lambda x: x.fitness)
         best_gen = 0
@@ -113,8 +118,8 @@ class GeneticSearch:
             history.append((best.fitness, float(fit[fit < INFEASIBLE].mean())
                             if (fit < INFEASIBLE).any() else float(fit.mean())))
             if on_generation:
-                on_generation(gen, best.fitness)
-            if stop(gen, best.fitness) or self.n < 2:
+                on_generation(gen, best)
+            if stop(gen, best.fitness) or self.n < 2 or _past(deadline):
                 break
             gen += 1
             order = np.argsort(fit, kind="stable")
@@ -122,7 +127,7 @@ class GeneticSearch:
             parents = self.select(fit, 2 * (p.population - p.elite), self.rng)
             late = False
             for k in range(p.population - p.elite):
-                if deadline is not None and time.perf_counter() > deadline:
+                if _past(deadline):
                     late = True  # fill the generation with the best of the last one
                     nxt += [pop[i] for i in order[: p.population - len(nxt)]]
                     break
@@ -158,3 +163,7 @@ class GeneticSearch:
             seen.add(tuple(sorted(x.routes)))
             out.append(x)
         return out
+
+
+def _past(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() > deadline

@@ -1,26 +1,63 @@
 """mrta: multi-robot task allocation and path planning on warehouse grids (Li & Li 2017).
 
-The core: instances, the grid and its shortest paths, solutions, the validator. Solvers live
-in the ``milp`` and ``heuristics`` packages and are looked up by name (:mod:`mrta.methods`).
+The core: instances, the grid and its shortest paths, solutions, the validator, and the one-call
+API :func:`solve`. Solvers live in the ``milp``, ``heuristics``, ``exact`` and ``peers``
+packages and are looked up by name (:mod:`mrta.methods`), loaded only when first used.
 """
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
 
 from mrta.errors import InstanceError, MrtaError, SolutionError
 from mrta.instance import Instance, read_instance
+from mrta.progress import Progress
 from mrta.solution import Route, Solution, Status, read_solution
 from mrta.validate import Report, Violation, validate
+
+__version__ = "0.2.0"
+
+
+def solve(instance: Instance | str | Path, method: str = "hga", *, seed: int = 1,
+          time_limit: float | None = None, **options: Any) -> Solution:
+    """Solve an instance (or an instance file) with one method; returns a checked Solution.
+
+    ``time_limit`` None means the method's default budget (``mrta methods`` lists them);
+    ``options`` are the method's options (``generations=200``, ``gap=0.01``, ``prune=False``),
+    checked against its declaration. ``on_progress=callable`` hears of each step of methods
+    that report progress.
+    """
+    from mrta import methods
+
+    inst = instance if isinstance(instance, Instance) else read_instance(instance)
+    return methods.run(method, inst, seed=seed, time_limit=time_limit, **options)
+
+
+def compare(instances: list[str | Path], methods: list[str], seeds: list[int], out: str | Path,
+            **kwargs: Any) -> Path:
+    """Run a sweep into the CSV ``out`` (see :func:`mrta.harness.compare`); returns the path of
+    the summary CSV."""
+    from mrta import harness
+
+    return harness.compare(instances, methods, seeds, out, **kwargs)
+
 
 __all__ = [
     "Instance",
     "InstanceError",
     "MrtaError",
+    "Progress",
     "Report",
     "Route",
     "Solution",
     "SolutionError",
     "Status",
     "Violation",
+    "__version__",
+    "compare",
     "read_instance",
     "read_solution",
+    "solve",
     "validate",
 ]
-__version__ = "0.1.0"

@@ -6,19 +6,28 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import NoReturn, TypeVar
 
 from mrta.errors import MrtaError
 from mrta.instance import read_instance
 from mrta.solution import read_solution
 from mrta.validate import validate
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 N = TypeVar("N", int, float)
 
 
 class UsageError(MrtaError):
     """A command-line argument that parses but makes no sense."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and a hint, not the whole usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"{self.prog}: error: {message}\n"
+                         f"(see '{self.prog} --help')\n")
+        sys.exit(EXIT_INPUT)
 
 
 def number_type(convert: Callable[[str], N], ok: Callable[[N], bool],
@@ -164,13 +173,16 @@ def _check_out_suffix(out: str, allowed: tuple[str, ...]) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    from mrta import __version__
+
+    p = Parser(
         prog="mrta",
         description="Multi-robot task allocation and path planning on warehouse grids "
                     "(Li & Li 2017): read instances, check and draw solutions, generate "
                     "random instances.",
-        epilog="Run 'mrta COMMAND --help' for each command's options. Exit status: 0 ok, "
-               "1 infeasible solution (check), 2 bad input.")
+        epilog="Run 'mrta COMMAND --help' for each command's options. Exit status: 0 done, "
+               "1 infeasible solution (check), 2 bad input or usage, 130 interrupted.")
+    p.add_argument("--version", action="version", version=f"mrta {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     info = sub.add_parser("info", help="describe an instance: grid, depot, tasks, distances",
@@ -250,7 +262,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         print(f"mrta {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        print(f"mrta {args.command}: error: out of memory (try a smaller instance, a time "
+              "limit, or another method)", file=sys.stderr)
+        return EXIT_INPUT
     except BrokenPipeError:
         return EXIT_OK
 
@@ -258,9 +274,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _load_extra_commands() -> None:
     if EXTRA_COMMANDS:
         return
+    import importlib.util
+
     from mrta import commands
 
     EXTRA_COMMANDS.extend(commands.REGISTER)
+    if importlib.util.find_spec("mrta.export") is not None:  # TODO(lead): until export lands
+        from mrta import export
+
+        EXTRA_COMMANDS.append(export.add_parser)
 
 
 if __name__ == "__main__":

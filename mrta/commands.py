@@ -5,8 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
 import statistics
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -14,9 +17,12 @@ from typing import Any
 from mrta import methods
 from mrta.errors import MrtaError
 from mrta.instance import Instance, read_instance
-from mrta.solution import Solution
+from mrta.progress import Progress
+from mrta.solution import Solution, Status
 
 REGISTER: list[Callable[[argparse._SubParsersAction], None]] = []
+
+EXIT_INTERRUPTED = 130
 
 SPEC_COLUMNS = ["instance", "method", "seed", "status", "objective", "bound", "gap",
                 "robots_used", "distance", "collisions", "runtime_s"]
@@ -34,95 +40,178 @@ def _cli() -> Any:
     return cli
 
 
-def ga_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
-    """GA parameters from the command line, over the method's own defaults."""
-    from heuristics.hga import hga_params
-    from heuristics.search import GAParams
-
-    params = hga_params() if method == "hga" else GAParams()
-    if args.generations is not None:
-        params.generations = args.generations
-    if args.population is not None:
-        params.population = args.population
-        params.elite = min(params.elite, args.population - 1)
-    params.check()
-    return {"params": params}
+# -- method options from the registry ------------------------------------------------------
 
 
-def method_options(args: argparse.Namespace, method: str) -> dict[str, Any]:
-    if method in ("ga", "hga"):
-        for key in ("gap", "threads", "warm_start", "backend", "log"):
-            if getattr(args, key, None) is not None:
-                flag = "--" + key.replace("_", "-")
-                raise MrtaError(f"{flag} is for --method milp, not --method {method}")
-        return ga_options(args, method)
-    for key in ("generations", "population"):
-        if getattr(args, key, None) is not None:
-            raise MrtaError(f"--{key} is for the genetic algorithms, not --method {method}")
-    opts: dict[str, Any] = {}
-    keys = ("gap", "threads", "log", "backend") if method == "milp" else ("threads", "log")
-    for key in ("gap", "warm_start", "backend"):
-        if method != "milp" and getattr(args, key, None) is not None:
-            raise MrtaError(f"--{key.replace('_', '-')} is for --method milp, not "
-                            f"--method {method}")
-    for key in keys:
-        if getattr(args, key, None) is not None:
-            opts[{"gap": "mip_rel_gap"}.get(key, key)] = getattr(args, key)
-    if getattr(args, "warm_start", None):
-        from mrta.solution import read_solution
+def add_method_options(p: argparse.ArgumentParser, *, per_method: bool = False) -> None:
+    """``--time-limit``, one flag per option any method declares, and ``--option KEY=VALUE``.
 
-        opts["warm_start"] = read_solution(args.warm_start)
-    return opts
+    The flags are generated from :mod:`mrta.methods`: a flag given for a method that does not
+    declare it is an error naming both. With ``per_method``, ``--option`` also takes
+    ``METHOD.KEY=VALUE`` (compare runs several methods).
+    """
+    cli = _cli()
+    p.add_argument("--time-limit", type=cli._positive_float, metavar="S",
+                   help="wall-clock seconds for the whole run (default: the method's own; "
+                        "see 'mrta methods')")
+    target = "METHOD.KEY=VALUE or KEY=VALUE" if per_method else "KEY=VALUE"
+    p.add_argument("-o", "--option", action="append", default=[], metavar=target,
+                   help="a method option, e.g. -o generations=200 (repeatable; 'mrta methods' "
+                        "lists every method's options)")
+    g = p.add_argument_group("method options (each applies to the methods that declare it; "
+                             "'mrta methods' lists them)")
+    for name, owners in methods.all_options().items():
+        opt = owners[0][1]
+        where = "; ".join(f"{m.name}: default {o.describe_default()}" for m, o in owners)
+        kwargs: dict[str, Any] = {"dest": f"opt_{name}", "default": None,
+                                  "help": f"{opt.help} ({where})"}
+        if opt.kind is bool:
+            kwargs["action"] = argparse.BooleanOptionalAction
+        else:
+            kwargs["type"] = _flag_type(opt)
+            kwargs["metavar"] = opt.metavar or ("|".join(opt.choices) if opt.choices
+                                                else opt.kind.__name__.upper())
+        g.add_argument(opt.flag, **kwargs)
 
 
-class Progress:
-    """A tqdm bar over generations, shown only once a run has taken a second."""
+def _flag_type(opt: methods.Option) -> Callable[[str], Any]:
+    def parse(text: str) -> Any:
+        try:
+            return opt.coerce(opt.parse_text(text))
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{exc}, got {text!r}") from None
 
-    def __init__(self, total: int | None, label: str, enabled: bool):
+    return parse
+
+
+def given_options(args: argparse.Namespace, names: list[str]) -> dict[str, dict[str, Any]]:
+    """Per method in ``names``: the options the command line gives it, checked.
+
+    A flag that none of the methods declares, or (with one method) a flag it does not
+    declare, is an error naming the method and the option.
+    """
+    out: dict[str, dict[str, Any]] = {n: {} for n in names}
+    chosen = [methods.get(n) for n in names]
+    for name, owners in methods.all_options().items():
+        value = getattr(args, f"opt_{name}", None)
+        if value is None:
+            continue
+        takers = [m for m in chosen if name in m.defaults()]
+        if not takers:
+            flag = owners[0][1].flag
+            who = ", ".join(m.name for m, _ in owners)
+            raise methods.OptionError(f"{flag} is an option of {who}, not of "
+                                      f"{', '.join(names)}")
+        for m in takers:
+            out[m.name][name] = value
+    for item in getattr(args, "option", []):
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise methods.OptionError(f"--option {item!r}: expected KEY=VALUE")
+        key = key.strip()
+        meth, dot, key_only = key.rpartition(".")
+        if dot:
+            if meth not in names:
+                raise methods.OptionError(f"--option {item!r}: method {meth!r} is not among "
+                                          f"{', '.join(names)}")
+            takers = [methods.get(meth)]
+            takers[0].option(key_only)
+            key = key_only
+        else:
+            takers = [m for m in chosen if key in m.defaults()]
+            if not takers and len(chosen) == 1:
+                chosen[0].option(key)  # raises, listing the method's options
+            if not takers:
+                raise methods.OptionError(f"--option {item!r}: none of {', '.join(names)} has "
+                                          f"an option {key!r}")
+        for m in takers:
+            out[m.name][key] = text
+    return {n: methods.get(n).check_options(o) for n, o in out.items()}
+
+
+class ProgressBar:
+    """A tqdm bar over a method's steps, shown once a run has taken a second; it keeps the
+    last :class:`~mrta.progress.Progress`, whose ``plan`` an interrupted run writes."""
+
+    def __init__(self, method: methods.Method, total: int | None, label: str, enabled: bool):
         self.bar = None
+        self.last: Progress | None = None
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=label, unit="gen", delay=1.0, leave=False,
-                            file=sys.stderr)
+            self.bar = tqdm(total=total, desc=label, unit=method.progress_unit, delay=1.0,
+                            leave=False, file=sys.stderr)
         self.seen = 0
 
-    def __call__(self, generation: int, best: float) -> None:
+    def __call__(self, event: Progress) -> None:
+        if event.plan is not None or self.last is None:
+            self.last = event
         if self.bar is not None:
-            self.bar.update(generation - self.seen)
-            self.seen = generation
-            self.bar.set_postfix(best=f"{best:g}", refresh=False)
+            self.bar.update(max(0, event.step - self.seen))
+            self.seen = max(self.seen, event.step)
+            info = {"best": "-" if event.best is None else f"{event.best:g}"}
+            if event.robots is not None:
+                info["robots"] = str(event.robots)
+            if event.collisions is not None:
+                info["collisions"] = str(event.collisions)
+            self.bar.set_postfix(info, refresh=False)
+
+    def best_plan(self) -> Solution | None:
+        """The best plan so far (checked, ``feasible``), or None."""
+        if self.last is None or self.last.plan is None:
+            return None
+        sol = self.last.plan()
+        sol.status = Status.FEASIBLE
+        sol.proof = None
+        sol.stats["interrupted"] = True
+        return sol
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def summary_lines(sol: Solution) -> list[str]:
+def summary_lines(sol: Solution, inst: Instance | None = None) -> list[str]:
     def fmt(x: float | None) -> str:
         return "-" if x is None else f"{x:g}"
 
     gap = sol.gap
-    lines = [f"status       {sol.status}", f"cost         {fmt(sol.objective)}",
+    status = str(sol.status) + (f" (proof: {sol.proof})" if sol.proof else "")
+    collisions = fmt(sol.collisions)
+    if inst is not None and sol.collisions:
+        collisions += f" (penalty {inst.penalty * sol.collisions:g} paid)"
+    lines = [f"status       {status}", f"cost         {fmt(sol.objective)}",
              f"bound        {fmt(sol.bound)}",
              f"gap          {'-' if gap is None else f'{100 * gap:.2f}%'}",
              f"robots       {fmt(sol.robots_used)}", f"distance     {fmt(sol.distance)} moves",
-             f"collisions   {fmt(sol.collisions)}", f"seconds      {sol.runtime_s:.2f}"]
+             f"collisions   {collisions}",
+             f"seconds      {0.0 if sol.runtime_s is None else sol.runtime_s:.2f}"]
+    if sol.stats.get("fallback"):
+        lines.append(f"fallback     {sol.stats['fallback']}")
     if "message" in sol.stats:
         lines.append(f"message      {sol.stats['message']}")
     return lines
 
 
-def add_solver_options(p: argparse.ArgumentParser) -> None:
-    cli = _cli()
-    p.add_argument("--time-limit", type=cli._positive_float, metavar="S",
-                   help="wall-clock seconds for the search (default: none for the GAs, which "
-                        "stop after their generations; 60 for milp and exact)")
-    ga = p.add_argument_group("genetic algorithms (ga, hga)")
-    ga.add_argument("--generations", type=cli._positive_int, metavar="G",
-                    help="generations (default: 100 for ga, the paper's; 60 for hga)")
-    ga.add_argument("--population", type=cli._positive_int, metavar="P",
-                    help="population size (default: 50 for ga, the paper's; 20 for hga)")
+def safe_name(text: str, limit: int = 80) -> str:
+    """A file-name stem from an instance name: letters, digits, '.', '_' and '-' only."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._")[:limit]
+    return stem or "instance"
+
+
+def check_out(path: str, suffixes: tuple[str, ...]) -> Path:
+    """An output file whose folder exists and is writable, checked before any work."""
+    out = Path(path)
+    if out.suffix.lower() not in suffixes:
+        raise MrtaError(f"--out {path}: expected a file ending in {', '.join(suffixes)}")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise MrtaError(f"--out {path}: the folder {str(folder)!r} does not exist")
+    if out.is_dir():
+        raise MrtaError(f"--out {path}: is a folder")
+    if not os.access(folder, os.W_OK):
+        raise MrtaError(f"--out {path}: the folder {str(folder)!r} is not writable")
+    return out
 
 
 # -- solve -----------------------------------------------------------------------------
@@ -132,66 +221,84 @@ def add_solver_options(p: argparse.ArgumentParser) -> None:
 def _solve_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solve", help="solve an instance and write the solution",
-        description="Solve an instance with one method, print a summary (status, cost, bound, "
-                    "gap, robots, distance, collisions, seconds) and write the solution file. "
+        description="Solve an instance with one method, print a summary (status and proof, "
+                    "cost, bound, gap, robots, distance, collisions, seconds) and write the "
+                    "solution file. Ctrl-C writes the best plan found so far and exits 130. "
                     "Methods: " + "; ".join(f"{m.name}: {m.summary}"
-                                            for m in methods.METHODS.values()) + ".")
+                                            for m in methods.METHODS.values()) + ".",
+        epilog="Examples: mrta solve g.toml; mrta solve g.toml --method milp --time-limit 30 "
+               "--no-symmetry; mrta solve g.toml --method hga -o generations=200.")
     p.add_argument("instance", help="instance file (TOML)")
     p.add_argument("--method", default=methods.DEFAULT_METHOD, choices=sorted(methods.METHODS),
-                   help=f"solver (default {methods.DEFAULT_METHOD})")
+                   help=f"solver (default {methods.DEFAULT_METHOD}; 'mrta methods' lists them)")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     p.add_argument("--out", metavar="SOLUTION.json",
                    help="write the solution here (default: <instance>.<method>.json in the "
                         "current folder)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_solver_options(p)
-    for register in MILP_OPTIONS:
-        register(p)
+    add_method_options(p)
     p.set_defaults(func=cmd_solve)
 
 
-def add_milp_options(p: argparse.ArgumentParser) -> None:
-    cli = _cli()
-    g = p.add_argument_group("the MILP (milp)")
-    g.add_argument("--gap", type=cli.number_type(float, lambda v: 0 <= v < 1,
-                                                 "a number in [0, 1)"), metavar="G",
-                   help="relative gap at which HiGHS stops and calls the result optimal "
-                        "(default 1e-6)")
-    g.add_argument("--threads", type=cli._positive_int, metavar="N", help="HiGHS threads")
-    g.add_argument("--warm-start", metavar="SOLUTION.json",
-                   help="a feasible solution (e.g. from --method hga) given to HiGHS as a MIP "
-                        "start; uses the highspy back end")
-    g.add_argument("--backend", choices=("cvxpy", "highspy"),
-                   help="how HiGHS is called (default cvxpy; highspy with --warm-start)")
-    g.add_argument("--log", action="store_true", default=None, help="print HiGHS' log")
-
-
-MILP_OPTIONS: list[Callable[[argparse.ArgumentParser], None]] = [add_milp_options]
-
-
 def cmd_solve(args: argparse.Namespace) -> int:
-    inst = read_instance(args.instance)
     method = methods.get(args.method)
-    opts = method_options(args, args.method)
-    progress = None
-    if args.method in ("ga", "hga"):
-        total = opts["params"].generations
-        progress = Progress(total, f"{args.method} {inst.name}", not args.quiet)
-        opts["on_generation"] = progress
-    time_limit = args.time_limit
-    if time_limit is None and args.method in ("milp", "exact"):
-        time_limit = 60.0
-    try:
-        sol = method.load()(inst, seed=args.seed, time_limit=time_limit, **opts)
-    finally:
-        if progress:
-            progress.close()
-    out = Path(args.out) if args.out else Path(f"{inst.name}.{args.method}.json")
-    sol.write(out)
+    opts = given_options(args, [method.name])[method.name]
+    method.available()
+    if args.out:
+        out = check_out(args.out, (".json",))
+    inst = read_instance(args.instance)
+    if not args.out:
+        out = Path(f"{safe_name(inst.name)}.{method.name}.json")
+    bar = None
+    if method.progress:
+        total = opts.get("generations", method.defaults().get("generations"))
+        bar = ProgressBar(method, total, f"{method.name} {inst.name}", not args.quiet)
     seed = "" if method.deterministic else f", seed {args.seed}"
-    print(f"{inst.name}: {args.method}{seed}")
-    print("\n".join(summary_lines(sol)))
+    t0 = time.perf_counter()
+    try:
+        sol = method.run(inst, seed=args.seed, time_limit=args.time_limit, on_progress=bar,
+                         **opts)
+    except KeyboardInterrupt:
+        best = bar.best_plan() if bar is not None else None
+        if bar is not None:
+            bar.close()
+        if best is None:
+            print("mrta solve: interrupted before a plan was found; nothing written",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
+        best.runtime_s = time.perf_counter() - t0
+        best.write(out)
+        print(f"{inst.name}: {method.name}{seed} (interrupted: the best plan so far)")
+        print("\n".join(summary_lines(best, inst)))
+        print(f"wrote {out}")
+        return EXIT_INTERRUPTED
+    finally:
+        if bar is not None:
+            bar.close()
+    sol.write(out)
+    print(f"{inst.name}: {method.name}{seed}")
+    print("\n".join(summary_lines(sol, inst)))
     print(f"wrote {out}")
+    return 0
+
+
+# -- methods ---------------------------------------------------------------------------
+
+
+@command
+def _methods_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("methods", help="list the methods with their options and defaults",
+                       description="Every method mrta knows (built in or registered), what it "
+                                   "can claim, its default budget and its options with types "
+                                   "and defaults. Give an option as --NAME VALUE or -o "
+                                   "NAME=VALUE to solve, runs or compare.")
+    p.add_argument("name", nargs="?", help="one method only")
+    p.set_defaults(func=cmd_methods)
+
+
+def cmd_methods(args: argparse.Namespace) -> int:
+    chosen = [methods.get(args.name)] if args.name else None
+    sys.stdout.write(methods.describe(chosen))
     return 0
 
 
@@ -206,13 +313,14 @@ def _runs_parser(sub: argparse._SubParsersAction) -> None:
                     "statistics: mean, max, min and standard deviation of distance, total cost "
                     "and run time, and the robots used. One CSV row per run.")
     p.add_argument("instance", help="instance file (TOML)")
-    p.add_argument("--method", default=methods.DEFAULT_METHOD, choices=["ga", "hga"])
+    p.add_argument("--method", default=methods.DEFAULT_METHOD, choices=sorted(methods.METHODS),
+                   help=f"method (default {methods.DEFAULT_METHOD})")
     p.add_argument("--runs", type=_cli()._positive_int, default=30,
                    help="number of runs (default 30, the paper's)")
     p.add_argument("--first-seed", type=int, default=1, help="seed of the first run (default 1)")
     p.add_argument("--out", metavar="runs.csv", help="write one row per run here")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_solver_options(p)
+    add_method_options(p)
     p.set_defaults(func=cmd_runs)
 
 
@@ -230,14 +338,17 @@ def cmd_runs(args: argparse.Namespace) -> int:
     import pandas as pd
     from tqdm import tqdm
 
-    inst = read_instance(args.instance)
     method = methods.get(args.method)
-    opts = method_options(args, args.method)
+    opts = given_options(args, [method.name])[method.name]
+    method.available()
+    if args.out:
+        check_out(args.out, (".csv",))
+    inst = read_instance(args.instance)
     rows = []
     seeds = range(args.first_seed, args.first_seed + args.runs)
     for seed in tqdm(seeds, desc=f"{args.method} {inst.name}", unit="run", disable=args.quiet,
                      file=sys.stderr, leave=False):
-        sol = method.load()(inst, seed=seed, time_limit=args.time_limit, **opts)
+        sol = method.run(inst, seed=seed, time_limit=args.time_limit, **opts)
         rows.append(solution_row(sol, history=json.dumps([round(b, 6) for b, _ in sol.history]),
                                  history_mean=json.dumps([round(m, 6) for _, m in sol.history])))
     table = pd.DataFrame(rows)
@@ -250,11 +361,13 @@ def cmd_runs(args: argparse.Namespace) -> int:
 
 def runs_statistics(table: Any) -> list[tuple[str, float, float, float, float]]:
     """(quantity, mean, max, min, std) for distance, total cost and run time, as in the paper."""
+    import pandas as pd
+
     ok = table[table["status"].isin(["optimal", "feasible"])]
     out = []
     for label, col in (("distance", "distance"), ("total cost", "objective"),
                        ("run time s", "runtime_s")):
-        v = [float(x) for x in ok[col]]
+        v = [float(x) for x in ok[col] if x is not None and not pd.isna(x)]
         if v:
             out.append((label, statistics.fmean(v), max(v), min(v),
                         statistics.stdev(v) if len(v) > 1 else 0.0))
@@ -351,23 +464,18 @@ def _compare_parser(sub: argparse._SubParsersAction) -> None:
                     "command runs only what is missing. At the end the gap column is filled "
                     "against the best proven bound per instance and a summary per (instance, "
                     "method) is written to OUT.summary.csv and printed. Deterministic methods "
-                    "(milp, exact) run once per instance.",
+                    f"({', '.join(m.name for m in methods.METHODS.values() if m.deterministic)}"
+                    ") run once per instance. Two sweeps cannot write one table at once.",
         epilog="Example: mrta compare instances/small/*.toml --methods milp,ga,hga --seeds 1-5 "
                "--out results.csv.  On a Dask cluster: start 'dask scheduler' and "
                "'dask worker tcp://HOST:8786' (with mrta installed), then add --scheduler "
                "tcp://HOST:8786.")
     p.add_argument("instances", nargs="+", help="instance files (TOML)")
-    p.add_argument("--methods", default="milp,ga,hga",
+    p.add_argument("--methods", default=",".join(methods.DEFAULT_COMPARE),
                    help=f"comma list of {', '.join(sorted(methods.METHODS))} (default "
-                        "milp,ga,hga)")
+                        f"{','.join(methods.DEFAULT_COMPARE)}; 'mrta methods' lists them)")
     p.add_argument("--seeds", default="1-30", help="seeds, as 1-30 or 1,2,5 (default 1-30)")
-    p.add_argument("--time-limit", type=cli._positive_float, metavar="S",
-                   help="the same wall-clock limit for every run (default: none; the GAs stop "
-                        "after their generations, milp and exact until proven)")
-    p.add_argument("--generations", type=cli._positive_int, metavar="G",
-                   help="generations for ga and hga (default: their own)")
-    p.add_argument("--population", type=cli._positive_int, metavar="P",
-                   help="population for ga and hga (default: their own)")
+    add_method_options(p, per_method=True)
     p.add_argument("--jobs", type=cli._positive_int, default=1, metavar="N",
                    help="runs at once on a local process pool (default 1)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
@@ -385,20 +493,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     names = [m.strip() for m in args.methods.split(",") if m.strip()]
     if not names:
         raise MrtaError("--methods: name at least one method")
+    params = given_options(args, names)
     for name in names:
-        methods.get(name)
+        methods.get(name).available()
     if args.jobs > 1 and args.scheduler:
         raise MrtaError("--jobs and --scheduler: choose one")
     seeds = harness.parse_seeds(args.seeds)
-    params: dict[str, dict[str, Any]] = {}
-    for name in ("ga", "hga"):
-        opts = {k: getattr(args, k) for k in ("generations", "population")
-                if getattr(args, k) is not None}
-        if opts and name in names:
-            params[name] = opts
-    out = Path(args.out)
-    if out.suffix.lower() != ".csv":
-        raise MrtaError(f"--out {out}: expected a file ending in .csv")
+    out = check_out(args.out, (".csv",))
     try:
         summary = harness.compare(args.instances, names, seeds, out, time_limit=args.time_limit,
                                   jobs=args.jobs, scheduler=args.scheduler, params=params,

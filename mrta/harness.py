@@ -14,13 +14,15 @@ each row checked by the validator and appended to a CSV as soon as it finishes.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import math
 import os
 import time
 import tomllib
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +34,7 @@ from mrta.solution import Status
 from mrta.validate import validate
 
 COLUMNS = ["instance", "method", "seed", "status", "objective", "bound", "gap", "robots_used",
-           "distance", "collisions", "runtime_s",
+           "distance", "collisions", "runtime_s", "proof",
            # instance size, for scaling plots
            "tasks", "free_cells", "robots_available",
            # method-specific
@@ -110,9 +112,8 @@ def execute(spec: RunSpec) -> dict[str, Any]:
                robots_available=inst.robots)
     t0 = time.perf_counter()
     try:
-        options = _decode_params(spec.method, json.loads(spec.params))
         sol = methods.run(spec.method, inst, seed=spec.seed if spec.seed is not None else 0,
-                          time_limit=spec.time_limit, **options)
+                          time_limit=spec.time_limit, **json.loads(spec.params))
     except Exception as exc:  # a failing method is a row, not the end of the sweep
         row.update(status=str(Status.ERROR), runtime_s=round(time.perf_counter() - t0, 4),
                    message=f"{type(exc).__name__}: {exc}"[:500])
@@ -127,7 +128,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
             return row
         sol.objective, sol.robots_used = report.cost, report.robots_used
         sol.distance, sol.collisions = report.distance, report.collisions
-    row.update(status=str(sol.status), objective=sol.objective, bound=sol.bound,
+    row.update(status=str(sol.status), objective=sol.objective, bound=sol.bound, proof=sol.proof,
                robots_used=sol.robots_used, distance=sol.distance, collisions=sol.collisions,
                runtime_s=None if sol.runtime_s is None else round(sol.runtime_s, 4))
     for c in STAT_COLUMNS:
@@ -139,20 +140,6 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     return row
 
 
-def _decode_params(method: str, options: dict[str, Any]) -> dict[str, Any]:
-    if method in ("ga", "hga") and options:
-        from heuristics.hga import hga_params
-        from heuristics.search import GAParams
-
-        params = hga_params() if method == "hga" else GAParams()
-        for k, v in options.items():
-            if not hasattr(params, k):
-                raise MrtaError(f"unknown {method} parameter {k!r}")
-            setattr(params, k, v)
-        return {"params": params}
-    return dict(options)
-
-
 # -- the CSV ------------------------------------------------------------------------------
 
 
@@ -162,6 +149,23 @@ class ResultLog:
     def __init__(self, path: Path):
         self.path = path
         self.folder = path.with_name(path.stem + ".solutions")
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold ``OUT.lock`` for the sweep: a second sweep on the same table stops at once
+        (two writers would run the same keys twice)."""
+        lock = self.path.with_name(self.path.name + ".lock")
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise MrtaError(f"{self.path}: another mrta compare is writing this table "
+                                f"(it holds {lock.name}); wait for it to end or choose "
+                                "another --out") from None
+            yield
+        finally:
+            os.close(fd)  # closing releases the lock
 
     def done_keys(self) -> set[str]:
         return {r["key"] for r in self.rows() if r.get("key")}
@@ -233,6 +237,15 @@ def compare(instance_paths: Sequence[str | Path], method_names: Sequence[str],
         methods.get(name)
     instances = [read_instance(p) for p in instance_paths]
     log = ResultLog(Path(out))
+    with log.locked():
+        return _sweep(log, instances, method_names, seeds, time_limit, jobs, scheduler, params,
+                      progress, on_row)
+
+
+def _sweep(log: ResultLog, instances: Sequence[Instance], method_names: Sequence[str],
+           seeds: Sequence[int], time_limit: float | None, jobs: int, scheduler: str | None,
+           params: dict[str, dict[str, Any]] | None, progress: bool,
+           on_row: Callable[[dict[str, Any]], None] | None) -> Path:
     specs = plan(instances, method_names, seeds, time_limit, params)
     done = log.done_keys()
     todo = [s for s in specs if s.key not in done]

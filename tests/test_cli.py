@@ -162,15 +162,24 @@ def test_solve_milp_proves_a_small_optimum_and_prints_no_solver_banner(tmp_path)
 
 
 @pytest.mark.parametrize("args,words", [
-    (("--method", "milp", "--generations", "5"), "--generations is for the genetic"),
-    (("--method", "hga", "--gap", "0.1"), "--gap is for --method milp"),
+    (("--method", "milp", "--generations", "5"), "--generations is an option of hga, ga, "
+                                                 "not of milp"),
+    (("--method", "hga", "--gap", "0.1"), "--gap is an option of milp, not of hga"),
     (("--method", "tabu"), "invalid choice"),
     (("--time-limit", "-1"), "positive number"),
     (("--method", "milp", "--gap", "2"), "[0, 1)"),
+    (("--method", "milp", "-o", "gap=2"), "method milp, option gap: expected a number in [0, 1)"),
+    (("-o", "generations=many"), "method hga, option generations: invalid literal"),
+    (("-o", "colour=red"), "method hga has no option 'colour'"),
+    (("-o", "generations"), "expected KEY=VALUE"),
+    (("--population", "0"), "expected a positive number"),
+    (("--mutation", "flip"), "expected one of swap, inversion, insertion"),
 ])
-def test_solve_bad_arguments_exit_2(args, words, tmp_path):
+def test_solve_bad_arguments_exit_2_with_one_line(args, words, tmp_path):
+    """Every usage error is one line (and a hint), exit 2, no traceback, no usage block."""
     out = mrta("solve", PAPER, *args, "--out", tmp_path / "x.json")
     assert out.returncode == 2 and words in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) <= 2 and "usage:" not in out.stderr
 
 
 def test_runs_prints_the_papers_table_and_the_csv_plots(tmp_path):
@@ -200,3 +209,74 @@ def test_solve_exact_proves_the_paper_instance(tmp_path):
     assert "status       optimal" in out.stdout and "bound        244" in out.stdout
     assert "Running HiGHS" not in out.stdout
     assert mrta("check", PAPER, tmp_path / "e.json").returncode == 0
+
+
+def test_version_and_usage_errors_are_one_line():
+    out = mrta("--version")
+    assert out.returncode == 0 and out.stdout.startswith("mrta ")
+    out = mrta("solve")
+    assert out.returncode == 2 and "usage:" not in out.stderr
+    assert out.stderr.splitlines()[0].startswith("mrta solve: error:")
+    assert "--help" in out.stderr.splitlines()[-1]
+
+
+def test_solve_checks_the_output_folder_before_solving(tmp_path):
+    out = mrta("solve", PAPER, "--out", tmp_path / "missing" / "s.json")
+    assert out.returncode == 2 and "does not exist" in out.stderr
+    assert "cost" not in out.stdout  # refused before any work
+
+
+def test_solve_derives_a_safe_default_file_name(tmp_path):
+    text = PAPER.read_text().replace('name = "li2017-open"', 'name = "a/b ' + "x" * 400 + '"')
+    (tmp_path / "weird.toml").write_text(text)
+    out = mrta("solve", tmp_path / "weird.toml", "--generations", "2", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    written = [p for p in tmp_path.iterdir() if p.suffix == ".json"]
+    assert len(written) == 1 and "/" not in written[0].name and len(written[0].name) < 100
+
+
+def test_summary_shows_the_collision_penalty_paid(tmp_path):
+    out = mrta("solve", PAPER, "--method", "ga", "--generations", "2", "--seed", "3",
+               "--out", tmp_path / "g.json")
+    assert out.returncode == 0, out.stderr
+    line = next(x for x in out.stdout.splitlines() if x.startswith("collisions"))
+    report = json.loads((tmp_path / "g.json").read_text())
+    if report["collisions"]:
+        assert f"(penalty {0.6 * report['collisions']:g} paid)" in line
+    else:
+        assert line.split() == ["collisions", "0"]
+
+
+def test_ctrl_c_during_solve_writes_the_best_plan_so_far_and_exits_130(tmp_path):
+    import signal
+    import time
+
+    from mrta.generate import generate_instance
+
+    generate_instance(tasks=60, robots=20, battery=80, seed=3, size=(20, 20),
+                      blocked_ratio=0.1).write(tmp_path / "g.toml")
+    proc = subprocess.Popen([sys.executable, "-m", "mrta", "solve", str(tmp_path / "g.toml"),
+                             "-o", "generations=100000", "--quiet", "--out",
+                             str(tmp_path / "s.json")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(8)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted: the best plan so far" in stdout and "Traceback" not in stderr
+    check = mrta("check", tmp_path / "g.toml", tmp_path / "s.json")
+    assert check.returncode == 0, check.stdout
+    assert json.loads((tmp_path / "s.json").read_text())["status"] == "feasible"
+
+
+def test_a_second_compare_on_the_same_table_stops_with_one_line(tmp_path):
+    from mrta.harness import ResultLog
+
+    with ResultLog(tmp_path / "r.csv").locked():
+        out = mrta("compare", PAPER, "--methods", "ga", "--seeds", "1", "--generations", "2",
+                   "--out", tmp_path / "r.csv")
+    assert out.returncode == 2 and "another mrta compare is writing this table" in out.stderr
+    assert not (tmp_path / "r.csv").exists()
+    out = mrta("compare", PAPER, "--methods", "ga", "--seeds", "1", "--generations", "2",
+               "--quiet", "--out", tmp_path / "r.csv")
+    assert out.returncode == 0, out.stderr  # the lock went with its holder

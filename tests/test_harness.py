@@ -41,10 +41,12 @@ def out_of_time(instance, *, seed, time_limit=None, **_):
 
 @pytest.fixture
 def failing_methods():
-    methods.register("boom", f"{__name__}:boom", deterministic=False, summary="fails")
-    methods.register("slow", f"{__name__}:out_of_time", deterministic=False, summary="limit")
+    methods.register(methods.Method("boom", f"{__name__}:boom", "fails", deterministic=False))
+    methods.register(methods.Method("slow", f"{__name__}:out_of_time", "limit",
+                                    deterministic=False))
     yield
-    del methods.METHODS["boom"], methods.METHODS["slow"]
+    methods.unregister("boom")
+    methods.unregister("slow")
 
 
 def test_a_failing_or_limited_method_is_recorded_and_the_sweep_completes(tmp_path,
