@@ -1,6 +1,27 @@
-"""The project's exceptions: one root class, so callers can catch every input error at once."""
+"""The project's exceptions (one root class, so callers can catch every input error at once),
+the limits every reader enforces (docs/instance-format.md lists them), and the one way mrta
+reads an input file: a regular file, of bounded size."""
 
 from __future__ import annotations
+
+import os
+import stat
+from collections.abc import Callable
+from pathlib import Path
+
+# Every input file (instance, map, scenario, solution) is at most this many bytes: 128 MiB
+# holds a MAX_CELLS grid as map rows, and stops a read of /dev/zero or a runaway file.
+MAX_FILE_BYTES = 128 * 1024 * 1024
+# Cells of a grid (width * height): 2**25 = 33,554,432 admits a 5000 x 5000 open grid (25M)
+# and refuses sizes whose arrays cannot be built, before anything is allocated.
+MAX_CELLS = 1 << 25
+# Battery, service time and robot count: at most 2**31 - 1, so a sum of one such time per cell
+# (MAX_CELLS of them) stays far inside int64, the type of every time array in mrta.
+MAX_STEPS = (1 << 31) - 1
+# Each unit cost (fixed, distance, collision penalty) is at most 1e9: a plan's total is then
+# finite (robots, moves and collisions are bounded by the caps above) and sums of costs keep
+# the validator's relative tolerance (1e-6) meaningful.
+MAX_COST = 1e9
 
 
 class MrtaError(Exception):
@@ -20,7 +41,7 @@ class InstanceError(MrtaError):
         super().__init__(self._format())
 
     def _format(self) -> str:
-        where = ": ".join(p for p in (self.file, self.field) if p)
+        where = ": ".join(p for p in (self.file and display_path(self.file), self.field) if p)
         return f"{where}: {self.reason}" if where else self.reason
 
     def in_file(self, file: str) -> InstanceError:
@@ -30,3 +51,56 @@ class InstanceError(MrtaError):
 
 class SolutionError(MrtaError):
     """A solution file cannot be read (not JSON, wrong shape, wrong types)."""
+
+
+def read_input(path: str | Path, fail: Callable[[str], MrtaError],
+               limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or ``fail(reason)`` raised.
+
+    The file is opened without blocking and checked with ``fstat`` before reading, so a FIFO,
+    a device (``/dev/zero``) or a directory is refused without being read, and at most
+    ``limit + 1`` bytes are ever read (a ``/proc`` file reports size 0 but may be long).
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise fail("file does not exist") from None
+    except OSError as exc:
+        raise fail(f"cannot be read: {exc.strerror}") from None
+    except ValueError:  # a NUL in the name
+        raise fail("not a valid file name (it holds a NUL character)") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+            raise fail(f"{kind}; expected a regular file")
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise fail(f"cannot be read: {exc.strerror}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise fail(f"larger than {limit:,} bytes, the limit for an input file")
+    return b"".join(chunks)
+
+
+def display_path(path: str | Path) -> str:
+    """A file name for a one-line message: as it is, or quoted with escapes when it holds a
+    control character (a newline or a NUL in a name must not break the line)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
+def show(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for an error message of one short line."""
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):  # deeply nested, or an int too long to print
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -14,15 +14,16 @@ import hashlib
 import json
 import math
 import tomllib
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mrta.errors import InstanceError
-from mrta.grid import Grid, ShortestPaths, shortest_paths
-from mrta.movingai import read_map
+from mrta.errors import MAX_COST, MAX_STEPS, InstanceError, read_input, show
+from mrta.grid import UNREACHABLE, Grid, ShortestPaths, shortest_paths
+from mrta.movingai import check_size, free_mask, read_map
 
 CONFLICT_KINDS = ("vertex", "swap")
 
@@ -110,7 +111,7 @@ class Instance:
         greedily bounds the count too.
         """
         n, s, b = self.n_tasks, self.service_time, self.battery
-        by_time = math.ceil(n * (s + 1) / max(b - 1, 1))
+        by_time = -(-n * (s + 1) // max(b - 1, 1))  # exact ceil: no float on large counts
         d = self.paths.matrix
         clique: list[int] = []
         order = sorted(range(1, n + 1), key=lambda i: -(d[0, i] + d[i, 0]))
@@ -129,7 +130,10 @@ class Instance:
         """The instance as TOML; ``read_instance`` of it gives an equal instance."""
 
         def s(text: str) -> str:
-            return json.dumps(text, ensure_ascii=False)
+            # JSON's escapes are TOML's, but JSON leaves DEL (and C1 controls) raw, which a
+            # TOML basic string may not hold.
+            return "".join(ch if unicodedata.category(ch) != "Cc" else f"\\u{ord(ch):04x}"
+                           for ch in json.dumps(text, ensure_ascii=False))
 
         def num(x: float) -> str:
             return repr(float(x))
@@ -162,7 +166,10 @@ class Instance:
 
 def _pair_time(d: np.ndarray, i: int, j: int, s: int) -> int:
     """Shortest time of a route serving exactly tasks i and j (points), in the better order."""
-    return int(min(d[0, i] + d[i, j] + d[j, 0], d[0, j] + d[j, i] + d[i, 0]) + 2 * s)
+    # Python ints: numpy int64 arithmetic with a large service time would overflow.
+    one = int(d[0, i]) + int(d[i, j]) + int(d[j, 0])
+    other = int(d[0, j]) + int(d[j, i]) + int(d[i, 0])
+    return min(one, other) + 2 * int(s)
 
 
 # -- checks shared by files and code that builds instances directly --------------------
@@ -182,24 +189,35 @@ def _check_values(inst: Instance) -> None:
             raise InstanceError(rule, field=fld)
 
     need(isinstance(inst.name, str) and inst.name != "", "name", "expected a non-empty string")
+    control = next((ch for ch in inst.name if unicodedata.category(ch) == "Cc"), None)
+    need(control is None, "name", f"expected no control characters, got {control!r} in "
+         f"{show(inst.name)}")
     need(isinstance(inst.description, str), "description", "expected a string")
-    for fld, value in (("grid.width", inst.width), ("grid.height", inst.height),
-                       ("robots.count", inst.robots), ("robots.battery", inst.battery)):
-        need(_is_int(value) and value > 0, fld, f"expected a positive integer, got {value!r}")
+    for fld, value in (("grid.width", inst.width), ("grid.height", inst.height)):
+        need(_is_int(value) and value > 0, fld, f"expected a positive integer, got {show(value)}")
+    check_size(int(inst.width), int(inst.height), "grid")
+    for fld, value in (("robots.count", inst.robots), ("robots.battery", inst.battery)):
+        need(_is_int(value) and value > 0, fld, f"expected a positive integer, got {show(value)}")
+        need(value <= MAX_STEPS, fld, f"{value} is more than the limit of {MAX_STEPS:,}")
     need(inst.connectivity in (4, 8) and _is_int(inst.connectivity), "grid.connectivity",
-         f"expected 4 or 8, got {inst.connectivity!r}")
+         f"expected 4 or 8, got {show(inst.connectivity)}")
     need(_is_int(inst.service_time) and inst.service_time >= 0, "tasks.service_time",
-         f"expected a non-negative integer, got {inst.service_time!r}")
+         f"expected a non-negative integer, got {show(inst.service_time)}")
+    need(inst.service_time <= MAX_STEPS, "tasks.service_time",
+         f"{inst.service_time} is more than the limit of {MAX_STEPS:,}")
     for fld, number in (("robots.fixed_cost", inst.fixed_cost),
                         ("robots.distance_cost", inst.distance_cost),
                         ("collisions.penalty", inst.penalty)):
         need(_is_number(number) and math.isfinite(number) and number >= 0, fld,
-             f"expected a finite non-negative number, got {number!r}")
+             f"expected a finite non-negative number, got {show(number)}")
+        need(number <= MAX_COST, fld, f"{number:g} is more than the limit of {MAX_COST:g} "
+             "(so that every plan's total cost is finite)")
     need(isinstance(inst.allow_wait, bool), "motion.allow_wait",
-         f"expected true or false, got {inst.allow_wait!r}")
+         f"expected true or false, got {show(inst.allow_wait)}")
     for c in inst.conflicts:
         need(c in CONFLICT_KINDS, "collisions.conflicts",
-             f"unknown conflict kind {c!r}: expected a list drawn from {list(CONFLICT_KINDS)}")
+             f"unknown conflict kind {show(c)}: expected a list drawn from "
+             f"{list(CONFLICT_KINDS)}")
     need(len(set(inst.conflicts)) == len(inst.conflicts), "collisions.conflicts",
          "a conflict kind is listed twice")
     need(len(inst.tasks) > 0, "tasks.cells", "expected at least one task")
@@ -209,14 +227,14 @@ def _check_cells(inst: Instance) -> None:
     size = inst.width * inst.height
     for k, cell in enumerate(inst.blocked):
         if not (_is_int(cell) and 0 <= cell < size):
-            raise InstanceError(f"cell {cell!r} is outside the {inst.width}x{inst.height} grid",
-                                field=f"grid.blocked[{k}]")
+            raise InstanceError(f"cell {show(cell)} is outside the {inst.width}x{inst.height} "
+                                "grid", field=f"grid.blocked[{k}]")
     blocked = set(inst.blocked)
 
     def check(cell: int, fld: str) -> None:
         if not (_is_int(cell) and 0 <= cell < size):
-            raise InstanceError(f"cell {cell!r} is outside the {inst.width}x{inst.height} grid",
-                                field=fld)
+            raise InstanceError(f"cell {show(cell)} is outside the {inst.width}x{inst.height} "
+                                "grid", field=fld)
         if cell in blocked:
             raise InstanceError(f"cell {cell + 1} (serial) is blocked; it must be free",
                                 field=fld)
@@ -237,10 +255,10 @@ def _check_cells(inst: Instance) -> None:
 def _check_servable(inst: Instance) -> None:
     d = inst.paths.matrix
     for k, cell in enumerate(inst.tasks, start=1):
-        if d[0, k] < 0:
+        if d[0, k] == UNREACHABLE:
             raise InstanceError(f"task cell {cell + 1} cannot be reached from the depot "
                                 f"{inst.depot + 1}", field=f"tasks.cells[{k - 1}]")
-        need = int(d[0, k] + inst.service_time + d[k, 0])
+        need = int(d[0, k]) + int(inst.service_time) + int(d[k, 0])
         if need > inst.battery:
             raise InstanceError(
                 f"task cell {cell + 1} cannot be served and returned within the battery: "
@@ -287,17 +305,17 @@ def read_instance(path: str | Path) -> Instance:
         naming the file, the field and the rule broken.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InstanceError("file does not exist", file=str(path)) from None
-    except OSError as exc:
-        raise InstanceError(f"cannot be read: {exc.strerror}", file=str(path)) from None
+    raw = read_input(path, lambda reason: InstanceError(reason, file=str(path)))
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise InstanceError("not a UTF-8 text file", file=str(path)) from None
     except tomllib.TOMLDecodeError as exc:
+        raise InstanceError(f"not valid TOML: {exc}", file=str(path)) from None
+    except RecursionError:  # tomllib recurses once per level of nested arrays or tables
+        raise InstanceError("arrays or tables nested too deeply to read (an instance needs "
+                            "at most two levels)", file=str(path)) from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise InstanceError(f"not valid TOML: {exc}", file=str(path)) from None
     try:
         return instance_from_dict(data, base_dir=path.parent, default_name=path.stem)
@@ -330,8 +348,8 @@ def instance_from_dict(data: dict[str, Any], *, base_dir: Path | None = None,
             if target in _TYPES:
                 what, typ = _TYPES[target]
                 if not isinstance(value, typ) or (typ is not bool and isinstance(value, bool)):
-                    raise InstanceError(f"expected {what}, got {value!r}", field=fld)
-                values[target] = float(value) if what == "a number" else value
+                    raise InstanceError(f"expected {what}, got {show(value)}", field=fld)
+                values[target] = _float(value, fld) if what == "a number" else value
         for key in _REQUIRED_KEYS.get(section, ()):
             if key not in table:
                 raise InstanceError("missing field", field=f"{section}.{key}")
@@ -341,13 +359,13 @@ def instance_from_dict(data: dict[str, Any], *, base_dir: Path | None = None,
     values["depot"] = _read_cell(data["depot"]["cell"], width, height, "depot.cell")
     cells = data["tasks"]["cells"]
     if not isinstance(cells, list):
-        raise InstanceError(f"expected a list of cells, got {cells!r}", field="tasks.cells")
+        raise InstanceError(f"expected a list of cells, got {show(cells)}", field="tasks.cells")
     values["tasks"] = tuple(_read_cell(c, width, height, f"tasks.cells[{k}]")
                             for k, c in enumerate(cells))
     if "collisions" in data and "conflicts" in data["collisions"]:
         conflicts = data["collisions"]["conflicts"]
         if not (isinstance(conflicts, list) and all(isinstance(c, str) for c in conflicts)):
-            raise InstanceError(f"expected a list of strings, got {conflicts!r}",
+            raise InstanceError(f"expected a list of strings, got {show(conflicts)}",
                                 field="collisions.conflicts")
         values["conflicts"] = tuple(conflicts)
     values.setdefault("name", default_name)
@@ -370,9 +388,11 @@ def _read_obstacles(grid: dict[str, Any], values: dict[str, Any],
         if not (w > 0 and h > 0):
             raise InstanceError(f"expected a positive grid size, got {w}x{h}",
                                 field="grid.width" if w <= 0 else "grid.height")
+        check_size(w, h, "grid")
         items = grid["blocked"]
         if not isinstance(items, list):
-            raise InstanceError(f"expected a list of cells, got {items!r}", field="grid.blocked")
+            raise InstanceError(f"expected a list of cells, got {show(items)}",
+                                field="grid.blocked")
         blocked = {_read_cell(c, w, h, f"grid.blocked[{k}]") for k, c in enumerate(items)}
         return w, h, tuple(sorted(blocked))
     if form == "rows":
@@ -384,21 +404,22 @@ def _read_obstacles(grid: dict[str, Any], values: dict[str, Any],
             k = next(k for k, r in enumerate(rows) if len(r) != len(rows[0]))
             raise InstanceError(f"rows must have equal length: row 0 has {len(rows[0])} "
                                 f"characters, row {k} has {len(rows[k])}", field="grid.rows")
+        check_size(len(rows[0]), len(rows), "grid.rows")
         for k, r in enumerate(rows):
             bad = set(r) - {".", "@"}
             if bad:
-                raise InstanceError(f"row {k} has {sorted(bad)}; use '.' (free) and '@' "
+                raise InstanceError(f"row {k} has {show(sorted(bad))}; use '.' (free) and '@' "
                                     "(blocked)", field="grid.rows")
-        free = np.array([[ch == "." for ch in r] for r in rows], dtype=bool)
+        free = free_mask(rows, frozenset("."))
     else:
         ref = grid["map"]
         if not isinstance(ref, str):
-            raise InstanceError(f"expected a path string, got {ref!r}", field="grid.map")
+            raise InstanceError(f"expected a path string, got {show(ref)}", field="grid.map")
         free = read_map(base_dir / ref)
     h, w = free.shape
     for key, size in (("width", w), ("height", h)):
         if key in values and values[key] != size:
-            raise InstanceError(f"says {values[key]} but the {form} give {size}",
+            raise InstanceError(f"says {show(values[key])} but the {form} give {size}",
                                 field=f"grid.{key}")
     return w, h, tuple(int(c) for c in np.flatnonzero(~free.ravel()))
 
@@ -407,17 +428,26 @@ def _read_cell(value: Any, width: int, height: int, fld: str) -> int:
     """A cell given as a serial number (1-based) or an ``[r, c]`` pair, as a 0-based cell."""
     if isinstance(value, int) and not isinstance(value, bool):
         if not 1 <= value <= width * height:
-            raise InstanceError(f"serial number {value} is outside the {width}x{height} grid "
+            raise InstanceError(f"serial number {show(value)} is outside the {width}x{height} grid "
                                 f"(expected 1..{width * height})", field=fld)
         return value - 1
     if (isinstance(value, list) and len(value) == 2
             and all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
         r, c = value
         if not (0 <= r < height and 0 <= c < width):
-            raise InstanceError(f"[r, c] = {value} is outside the {width}x{height} grid "
+            raise InstanceError(f"[r, c] = {show(value)} is outside the {width}x{height} grid "
                                 f"(rows 0..{height - 1}, columns 0..{width - 1})", field=fld)
         return int(r * width + c)
-    raise InstanceError(f"expected a serial number or an [r, c] pair, got {value!r}", field=fld)
+    raise InstanceError(f"expected a serial number or an [r, c] pair, got {show(value)}",
+                        field=fld)
+
+
+def _float(value: int | float, fld: str) -> float:
+    try:
+        return float(value)
+    except OverflowError:  # a TOML integer beyond the float range
+        raise InstanceError(f"{show(value)} is more than the limit of {MAX_COST:g}",
+                            field=fld) from None
 
 
 def replace(instance: Instance, **changes: Any) -> Instance:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import tomllib
 from pathlib import Path
 
@@ -10,7 +11,8 @@ import pytest
 from conftest import DATA, PAPER, SMALL, shared_map
 
 import mrta
-from mrta.instance import Instance, instance_from_dict
+from mrta.errors import MAX_CELLS, MAX_STEPS, read_input
+from mrta.instance import Instance, _pair_time, instance_from_dict
 
 BAD = DATA / "bad"
 
@@ -38,6 +40,17 @@ BAD_FILES = {
     "battery-too-short.toml": ("tasks.cells[0]", "cannot be served and returned within"),
     "two-obstacle-forms.toml": ("grid", "exactly one of blocked, rows, map"),
     "too-few-robots.toml": ("robots.count", "at least 2 robots are needed"),
+    # caps, checked before anything is built (issue 10)
+    "huge-width.toml": ("grid", "cells, more than the limit of 33,554,432"),
+    "huge-grid.toml": ("grid", "1,000,000,000,000,000,000 cells, more than the limit"),
+    "huge-battery.toml": ("robots.battery", "more than the limit of 2,147,483,647"),
+    "huge-service-time.toml": ("tasks.service_time", "more than the limit of 2,147,483,647"),
+    "huge-cost.toml": ("robots.fixed_cost", "more than the limit of 1e+09"),
+    "huge-integer-cost.toml": ("robots.distance_cost", "more than the limit of 1e+09"),
+    "deep-nesting.toml": ("", "nested too deeply"),
+    "non-ascii-digit-map.toml": ("grid.map", "positive integer (ASCII digits), got '³'"),
+    "device-map.toml": ("grid.map", "not a regular file"),
+    "control-name.toml": ("name", "expected no control characters"),
 }
 
 
@@ -147,3 +160,108 @@ def test_content_hash_ignores_file_layout(tmp_path, paper):
     f = tmp_path / "p.toml"
     f.write_text(Path(PAPER).read_text().replace("cell = 264", "cell = [15, 8]"))
     assert mrta.read_instance(f).content_hash() == paper.content_hash()
+
+
+# -- caps and hostile input (issue 10) ------------------------------------------------------
+
+
+def grid_toml(width: int, height: int, robots: str = "count = 1\nbattery = 10",
+              top: str = "") -> dict:
+    return tomllib.loads(f'{top}\n[grid]\nwidth = {width}\nheight = {height}\nblocked = [2]\n'
+                         f'[depot]\ncell = 1\n[tasks]\ncells = [3]\n[robots]\n{robots}\n')
+
+
+def test_a_5000_by_5000_grid_passes_the_size_cap():
+    """25M cells is under the cap: the reader gets past it to the next rule (cell 2 blocked is
+    checked before any array is built), while one more row of 5793 columns does not."""
+    inst = tomllib.loads('[grid]\nwidth = 5000\nheight = 5000\nblocked = [1]\n[depot]\n'
+                         'cell = 1\n[tasks]\ncells = [3]\n[robots]\ncount = 1\nbattery = 10\n')
+    with pytest.raises(mrta.InstanceError, match="is blocked"):
+        instance_from_dict(inst)
+    assert 5000 * 5000 <= MAX_CELLS < 5793 * 5793
+    with pytest.raises(mrta.InstanceError, match="more than the limit of 33,554,432"):
+        instance_from_dict(grid_toml(5793, 5793))
+
+
+def test_the_size_cap_holds_for_instances_built_in_code(paper):
+    with pytest.raises(mrta.InstanceError, match="more than the limit"):
+        dataclasses.replace(paper, width=2**40)
+
+
+def test_a_battery_of_a_billion_is_an_instance():
+    inst = instance_from_dict(grid_toml(3, 3, "count = 1\nbattery = 1000000000"))
+    assert inst.battery == 10**9 and inst.robots_lower_bound() == 1
+
+
+@pytest.mark.parametrize("robots,field", [
+    (f"count = 1\nbattery = {MAX_STEPS + 1}", "robots.battery"),
+    ("count = 1\nbattery = 1e30", "robots.battery"),  # a float: a type error, not a ValueError
+    ("count = 1000000000000000000000000000000\nbattery = 10", "robots.count"),
+])
+def test_counts_beyond_the_cap_are_refused_with_the_rule(robots, field):
+    with pytest.raises(mrta.InstanceError, match=f"{field}: "):
+        instance_from_dict(grid_toml(3, 3, robots))
+
+
+def test_pair_time_is_exact_for_a_service_time_near_two_to_the_62():
+    """No int64 overflow: the sum is done in Python integers."""
+    import numpy as np
+
+    d = np.array([[0, 1, 2], [1, 0, 1], [2, 1, 0]], dtype=np.int64)
+    assert _pair_time(d, 1, 2, 2**62) == 4 + 2**63
+
+
+def test_names_with_a_slash_or_400_characters_are_valid_and_round_trip():
+    for name in ("aisle/7", "x" * 400, "caf\u00e9 \u2603"):
+        inst = instance_from_dict(grid_toml(3, 3, top=f"name = {name!r}".replace("'", '"')))
+        assert inst.name == name
+        assert instance_from_dict(tomllib.loads(inst.to_toml())) == inst
+
+
+def test_a_description_with_delete_and_c1_controls_round_trips():
+    """JSON leaves U+007F raw, which TOML forbids in a string: to_toml escapes it."""
+    inst = instance_from_dict(grid_toml(3, 3, top='description = "a\\u007fb\\u0085c\\nd"'))
+    assert inst.description == "a\x7fb\x85c\nd"
+    assert instance_from_dict(tomllib.loads(inst.to_toml())) == inst
+
+
+def test_an_integer_of_5000_digits_is_one_error(tmp_path):
+    f = tmp_path / "digits.toml"
+    f.write_text("name = 1" + "0" * 5000 + "\n")
+    with pytest.raises(mrta.InstanceError, match="not valid TOML"):
+        mrta.read_instance(f)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(mrta.InstanceError, match="not a regular file"):
+        mrta.read_instance(fifo)
+
+
+def test_a_directory_is_refused(tmp_path):
+    with pytest.raises(mrta.InstanceError, match="a directory"):
+        mrta.read_instance(tmp_path)
+
+
+def test_reading_stops_past_the_size_cap(tmp_path):
+    f = tmp_path / "big.toml"
+    f.write_bytes(b"#" * 1001)
+    assert read_input(f, mrta.InstanceError, limit=1001) == b"#" * 1001
+    with pytest.raises(mrta.InstanceError, match="larger than 1,000 bytes"):
+        read_input(f, mrta.InstanceError, limit=1000)
+
+
+def test_a_file_name_with_a_newline_keeps_the_error_on_one_line(tmp_path):
+    with pytest.raises(mrta.InstanceError) as info:
+        mrta.read_instance(tmp_path / "two\nlines.toml")
+    assert "\n" not in str(info.value) and "does not exist" in str(info.value)
+
+
+def test_long_values_are_cut_in_messages():
+    data = grid_toml(3, 3)
+    data["tasks"]["cells"] = "x" * 10_000
+    with pytest.raises(mrta.InstanceError) as info:
+        instance_from_dict(data)
+    assert len(str(info.value)) < 200
