@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mrta.errors import SolutionError
+from mrta.errors import MAX_CELLS, SolutionError, display_path, read_input, show
 
 
 class Status(enum.StrEnum):
@@ -98,18 +98,23 @@ def _json_default(x: Any) -> Any:
 def read_solution(path: str | Path) -> Solution:
     """Read a solution file; raises :class:`SolutionError` naming the file and the field."""
     path = Path(path)
+    name = display_path(path)
+    raw = read_input(path, lambda reason: SolutionError(f"{name}: {reason}"))
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SolutionError(f"{path}: file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SolutionError(f"{path}: cannot be read: {exc}") from None
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SolutionError(f"{name}: not a UTF-8 text file") from None
     except json.JSONDecodeError as exc:
-        raise SolutionError(f"{path}: not valid JSON: {exc}") from None
+        raise SolutionError(f"{name}: not valid JSON: {exc}") from None
+    except RecursionError:  # json recurses once per level of nested arrays or objects
+        raise SolutionError(f"{name}: arrays or objects nested too deeply to read (a solution "
+                            "needs at most four levels)") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise SolutionError(f"{name}: not valid JSON: {exc}") from None
     try:
         return solution_from_dict(data)
     except SolutionError as exc:
-        raise SolutionError(f"{path}: {exc}") from None
+        raise SolutionError(f"{name}: {exc}") from None
 
 
 def solution_from_dict(data: Any) -> Solution:
@@ -125,15 +130,15 @@ def solution_from_dict(data: Any) -> Solution:
             raise SolutionError(f"{key}: missing field")
     try:
         status = Status(data["status"])
-    except ValueError:
+    except (ValueError, TypeError):
         raise SolutionError(f"status: expected one of {[str(s) for s in Status]}, "
-                            f"got {data['status']!r}") from None
+                            f"got {show(data['status'])}") from None
 
     def opt(key: str, kind: type | tuple[type, ...]) -> Any:
         v = data.get(key)
         if v is not None and (not isinstance(v, kind) or isinstance(v, bool)):
             raise SolutionError(f"{key}: expected {getattr(kind, '__name__', 'a number')} "
-                                f"or null, got {v!r}")
+                                f"or null, got {show(v)}")
         if isinstance(v, float) and not math.isfinite(v):
             raise SolutionError(f"{key}: expected a finite number, got {v!r}")
         return v
@@ -147,16 +152,22 @@ def solution_from_dict(data: Any) -> Solution:
             raise SolutionError(f"routes[{k}]: expected an object with 'tasks' and 'path'")
         for key in ("tasks", "path"):
             seq = r[key]
-            if not (isinstance(seq, list) and all(
-                    isinstance(c, int) and not isinstance(c, bool) for c in seq)):
-                raise SolutionError(f"routes[{k}].{key}: expected a list of serial numbers")
+            if not isinstance(seq, list):
+                raise SolutionError(f"routes[{k}].{key}: expected a list of serial numbers, got "
+                                    f"{show(seq)}")
+            for t, c in enumerate(seq):
+                # No grid has more than MAX_CELLS cells, so a larger serial is no cell at all
+                # (and would overflow the int64 arrays the validator builds).
+                if not (isinstance(c, int) and not isinstance(c, bool) and 1 <= c <= MAX_CELLS):
+                    raise SolutionError(f"routes[{k}].{key}[{t}]: expected a serial number, an "
+                                        f"integer 1..{MAX_CELLS:,}, got {show(c)}")
         routes.append(Route(tuple(c - 1 for c in r["tasks"]), tuple(c - 1 for c in r["path"])))
     stats = data.get("stats") or {}
     if not isinstance(stats, dict):
         raise SolutionError("stats: expected an object")
     number = (int, float)
     return Solution(
-        instance=str(data.get("instance") or ""), method=str(data.get("method") or ""),
+        instance=opt("instance", str) or "", method=opt("method", str) or "",
         status=status, routes=routes, objective=_float(opt("objective", number)),
         bound=_float(opt("bound", number)), seed=opt("seed", int),
         robots_used=opt("robots_used", int), distance=opt("distance", int),

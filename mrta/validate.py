@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrta.collisions import count_collisions, positions
+from mrta.collisions import count_path_collisions
+from mrta.errors import show
 from mrta.instance import Instance
 from mrta.solution import Route, Solution
 
@@ -60,17 +61,31 @@ class Report:
 
 
 def validate(instance: Instance, solution: Solution) -> Report:
-    """Check ``solution`` against every rule of ``instance`` and recompute its cost."""
+    """Check ``solution`` against every rule of ``instance`` and recompute its cost.
+
+    A route whose path is only ``[depot]`` and that serves nothing is an unused robot
+    (SPEC §2): no fixed cost, no violation. ``robots_used`` counts the routes that leave the
+    depot. A path with a cell outside the grid is an ``outside`` violation, and that route
+    takes no further part (no collisions are counted for it).
+    """
     violations: list[Violation] = []
     served: Counter[int] = Counter()
-    distance = waits = 0
+    distance = waits = used = 0
     returns = []
+    on_grid: list[tuple[int, ...]] = []  # the paths whose cells all exist, for collisions
     for k, route in enumerate(solution.routes):
-        moves, route_waits, route_served = _check_route(instance, route, k, violations)
+        checked = _check_route(instance, route, k, violations)
+        returns.append(len(route.path) - 1)
+        leaves = any(c != instance.depot for c in route.path)
+        used += leaves
+        if checked is None:
+            continue
+        moves, route_waits, route_served = checked
         distance += moves
         waits += route_waits
         served.update(route_served)
-        returns.append(len(route.path) - 1)
+        if leaves:  # a robot that never leaves the depot collides with no one
+            on_grid.append(route.path)
     if len(solution.routes) > instance.robots:
         violations.append(Violation("too_many_routes", f"{len(solution.routes)} routes but only "
                                     f"{instance.robots} robots"))
@@ -80,9 +95,7 @@ def validate(instance: Instance, solution: Solution) -> Report:
         elif served[cell] > 1:
             violations.append(Violation("duplicate_task",
                                         f"task {cell + 1} is served {served[cell]} times"))
-    pos = positions([r.path for r in solution.routes], instance.depot)
-    vertex, swap = count_collisions(pos, instance.depot, instance.conflicts)
-    used = len(solution.routes)
+    vertex, swap = count_path_collisions(on_grid, instance.depot, instance.conflicts)
     cost = (instance.fixed_cost * used + instance.distance_cost * distance
             + instance.penalty * (vertex + swap))
     _check_claims(solution, used, distance, vertex + swap, cost, violations)
@@ -92,13 +105,27 @@ def validate(instance: Instance, solution: Solution) -> Report:
 
 
 def _check_route(inst: Instance, route: Route, k: int,
-                 out: list[Violation]) -> tuple[int, int, list[int]]:
-    """Check one route; returns its moves, waits and the tasks it really serves."""
+                 out: list[Violation]) -> tuple[int, int, list[int]] | None:
+    """Check one route; returns its moves, waits and the tasks it really serves, or None when
+    a cell of its path is not a cell of the grid."""
     path, depot, grid = route.path, inst.depot, inst.grid
     size = grid.size
-    if len(path) < 2:
+    # Cells first, before any of them indexes an array or enters int64 arithmetic.
+    for t, c in enumerate(path):
+        is_int = isinstance(c, int | np.integer) and not isinstance(c, bool)
+        if not (is_int and 0 <= c < size):
+            label = f"cell {int(c) + 1}" if is_int else f"{show(c)}, not a cell,"
+            out.append(Violation("outside", f"{label} is outside the {inst.width}x"
+                                 f"{inst.height} grid (serials 1..{size})", k, t))
+            return None
+    if not path:
         out.append(Violation("empty", "a route must leave the depot and return to it", k))
         return 0, 0, []
+    if len(path) == 1 and path[0] == depot:
+        if route.tasks:  # tasks listed, but the robot never leaves the depot
+            out.append(Violation("empty", "a route that serves tasks must leave the depot and "
+                                 "return to it", k))
+        return 0, 0, []  # else an unused robot (SPEC §2): no cost, no violation
     if path[0] != depot:
         out.append(Violation("start", f"starts at {path[0] + 1}, not at the depot "
                              f"{depot + 1}", k, 0))
@@ -109,9 +136,6 @@ def _check_route(inst: Instance, route: Route, k: int,
         out.append(Violation("battery", f"returns at t={len(path) - 1}, later than the battery "
                              f"{inst.battery}", k))
     for t, c in enumerate(path):
-        if not 0 <= c < size:
-            out.append(Violation("outside", f"cell {c + 1} is outside the grid", k, t))
-            return 0, 0, []
         if not grid.free[c]:
             out.append(Violation("blocked", f"cell {c + 1} is blocked", k, t))
     arr = np.asarray(path)

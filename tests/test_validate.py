@@ -65,7 +65,7 @@ BROKEN = {
     "missing_task": (1, (8, 5, 2, 1, 2, 5, 8), ()),
     "duplicate_task": (1, (8, 5, 2, 1, 1, 1, 2, 5, 8), (1,)),
     "not_a_task": (1, None, (3, 2)),
-    "empty": (1, (8,), ()),
+    "empty": (1, (8,), (3,)),  # lists a task but never leaves the depot
 }
 
 
@@ -132,3 +132,87 @@ def test_three_robots_in_one_cell_are_three_collisions():
         Route(serials(8), serials(2, 5, 8, 5, 2))])
     report = mrta.validate(inst, sol)
     assert report.vertex_collisions == 3 + 3  # all three at 5 at t = 1 and again at t = 3
+
+
+# -- unused robots and hostile cells (issue 10) ---------------------------------------------
+
+
+def test_a_depot_only_route_is_an_unused_robot_with_no_cost(small):
+    """SPEC §2: a route with no tasks and the path [depot] is an unused robot."""
+    inst = dataclasses.replace(small["corridor-3x3"], robots=3)
+    sol = corridor_solution(objective=146.4, robots_used=2)
+    sol.routes.append(Route((), serials(8)))
+    report = mrta.validate(inst, sol)
+    assert report.feasible, [str(v) for v in report.violations]
+    assert report.robots_used == 2
+    assert report.cost == pytest.approx(146.4)
+
+
+def test_a_route_that_never_leaves_the_depot_is_not_used(small):
+    """Waiting at the depot and never leaving costs no robot (and is a wait where waits are
+    not allowed)."""
+    sol = corridor_solution()
+    sol.routes.append(Route((), serials(8, 8)))
+    inst = dataclasses.replace(small["corridor-3x3-wait"], robots=3)
+    report = mrta.validate(inst, sol)
+    assert report.feasible and report.robots_used == 2
+    assert "wait" in mrta.validate(dataclasses.replace(small["corridor-3x3"], robots=3),
+                                   sol).kinds()
+
+
+@pytest.mark.parametrize("cell", [10**20, 2**40, -(10**6), 2**63, -1, 1.5, True])
+def test_a_cell_outside_the_grid_is_a_named_violation_not_a_crash(small, cell):
+    """Solutions built in code may hold any cell: the validator names it before any array is
+    built (no OverflowError in the collision count, no ValueError in a histogram)."""
+    inst = dataclasses.replace(small["corridor-3x3-swap"], robots=3)
+    sol = corridor_solution()
+    sol.routes.append(Route((), (7, cell, 7)))  # type: ignore[arg-type]
+    report = mrta.validate(inst, sol)
+    assert "outside" in report.kinds()
+    assert report.robots_used == 3  # it leaves the depot, to nowhere
+    assert (report.vertex_collisions, report.distance) == (4, 12)  # the two good routes
+
+
+@pytest.mark.parametrize("cell", ["1e20", "100000000000000000000", str(2**40), "-1000000", "0",
+                                  "1.0", "true", '"5"', "null"])
+def test_a_hostile_cell_in_a_solution_file_is_one_error(tmp_path, cell):
+    f = tmp_path / "s.json"
+    f.write_text('{"status": "feasible", "routes": [{"tasks": [], "path": [8, ' + cell
+                 + ', 8]}]}')
+    with pytest.raises(mrta.SolutionError) as info:
+        mrta.read_solution(f)
+    message = str(info.value)
+    assert "routes[0].path[1]: expected a serial number" in message and "\n" not in message
+
+
+@pytest.mark.parametrize("text,words", [
+    ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+    ('{"status": "feasible", "routes": [], "seed": 1' + "0" * 5000 + "}", "not valid JSON"),
+    ('{"status": [], "routes": []}', "status: expected one of"),
+    ('{"status": "feasible", "routes": [], "instance": 5}', "instance: expected str"),
+    ('{"status": "feasible", "routes": [], "objective": NaN}', "finite"),
+])
+def test_a_hostile_solution_file_is_one_error(tmp_path, text, words):
+    f = tmp_path / "s.json"
+    f.write_text(text)
+    with pytest.raises(mrta.SolutionError, match=words):
+        mrta.read_solution(f)
+
+
+def test_a_device_is_not_read_as_a_solution():
+    with pytest.raises(mrta.SolutionError, match="not a regular file"):
+        mrta.read_solution("/dev/zero")
+
+
+def test_collisions_are_counted_from_the_paths_without_a_dense_time_grid():
+    """One long route among many short ones: counts match the dense count, and huge cell
+    numbers (which overflow a combined int64 key) fall back to sorting by columns."""
+    from mrta.collisions import count_collisions, count_path_collisions, positions
+
+    paths = [[0, 1, 2, 1, 0], [0, 2, 1, 2, 0], [0, 1, 1, 1, 0], [0] + [3] * 50 + [0], [0]]
+    for conflicts in [("vertex",), ("vertex", "swap")]:
+        dense = count_collisions(positions(paths, 0), 0, conflicts)
+        assert count_path_collisions(paths, 0, conflicts) == dense
+    big = [[0, 2**40, 2**40 + 1, 0], [0, 2**40 + 1, 2**40, 0], [0, 2**40, 0]]
+    assert count_path_collisions(big, 0, ("vertex", "swap")) == (1, 1)
+    assert count_collisions(positions(big, 0), 0, ("vertex", "swap")) == (1, 1)
