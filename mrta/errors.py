@@ -41,7 +41,10 @@ class InstanceError(MrtaError):
         super().__init__(self._format())
 
     def _format(self) -> str:
-        where = ": ".join(p for p in (self.file and display_path(self.file), self.field) if p)
+        field = self.field
+        if field and not (field.isprintable() and len(field) <= 80):  # a hostile TOML key
+            field = show(field)
+        where = ": ".join(p for p in (self.file and display_path(self.file), field) if p)
         return f"{where}: {self.reason}" if where else self.reason
 
     def in_file(self, file: str) -> InstanceError:
@@ -99,8 +102,11 @@ def display_path(path: str | Path) -> str:
 
 def show(value: object, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters, for an error message of one short line."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**limit:
+        digits = int(abs(value).bit_length() * 0.30103) + 1  # about; str() may refuse it
+        return f"an integer of about {digits} digits"
     try:
         text = repr(value)
-    except (RecursionError, ValueError):  # deeply nested, or an int too long to print
+    except (RecursionError, ValueError):  # deeply nested, or too long to print
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."

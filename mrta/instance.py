@@ -198,13 +198,13 @@ def _check_values(inst: Instance) -> None:
     check_size(int(inst.width), int(inst.height), "grid")
     for fld, value in (("robots.count", inst.robots), ("robots.battery", inst.battery)):
         need(_is_int(value) and value > 0, fld, f"expected a positive integer, got {show(value)}")
-        need(value <= MAX_STEPS, fld, f"{value} is more than the limit of {MAX_STEPS:,}")
+        need(value <= MAX_STEPS, fld, f"{show(value)} is more than the limit of {MAX_STEPS:,}")
     need(inst.connectivity in (4, 8) and _is_int(inst.connectivity), "grid.connectivity",
          f"expected 4 or 8, got {show(inst.connectivity)}")
     need(_is_int(inst.service_time) and inst.service_time >= 0, "tasks.service_time",
          f"expected a non-negative integer, got {show(inst.service_time)}")
     need(inst.service_time <= MAX_STEPS, "tasks.service_time",
-         f"{inst.service_time} is more than the limit of {MAX_STEPS:,}")
+         f"{show(inst.service_time)} is more than the limit of {MAX_STEPS:,}")
     for fld, number in (("robots.fixed_cost", inst.fixed_cost),
                         ("robots.distance_cost", inst.distance_cost),
                         ("collisions.penalty", inst.penalty)):
@@ -386,7 +386,7 @@ def _read_obstacles(grid: dict[str, Any], values: dict[str, Any],
                                     field=f"grid.{key}")
         w, h = values["width"], values["height"]
         if not (w > 0 and h > 0):
-            raise InstanceError(f"expected a positive grid size, got {w}x{h}",
+            raise InstanceError(f"expected a positive grid size, got {show(w)} x {show(h)}",
                                 field="grid.width" if w <= 0 else "grid.height")
         check_size(w, h, "grid")
         items = grid["blocked"]

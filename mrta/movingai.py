@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mrta.errors import MAX_CELLS, InstanceError, read_input
+from mrta.errors import MAX_CELLS, InstanceError, read_input, show
 
 FREE_CHARS = frozenset(".GS")
 # ASCII digits only: str.isdigit() accepts '³' and '٣', which int() then refuses or reads.
@@ -43,9 +43,11 @@ def _lines(text: str) -> list[str]:
 
 def check_size(width: int, height: int, field: str, where: str = "") -> None:
     """Refuse a grid of more than ``MAX_CELLS`` cells before any array is built."""
-    if width * height > MAX_CELLS:
-        raise InstanceError(f"{where}a {width}x{height} grid has {width * height:,} cells, more "
-                            f"than the limit of {MAX_CELLS:,}", field=field)
+    cells = width * height
+    if cells > MAX_CELLS:
+        count = f"{cells:,}" if cells < 10**40 else show(cells)
+        raise InstanceError(f"{where}a {show(width)} x {show(height)} grid has {count} cells, "
+                            f"more than the limit of {MAX_CELLS:,}", field=field)
 
 
 def free_mask(rows: list[str], free_chars: frozenset[str] = FREE_CHARS) -> np.ndarray:

@@ -137,3 +137,54 @@ def test_perturbations_that_break_a_rule_are_caught(inst, how, data):
 @given(instances())
 def test_replace_gives_an_equal_instance_when_nothing_changes(inst):
     assert dataclasses.replace(inst) == inst
+
+
+@SETTINGS
+@given(instances(), st.integers(1, 3))
+def test_depot_only_routes_are_unused_robots(inst, extra):
+    """Listing unused robots ([depot], no tasks) changes neither robots_used nor the cost."""
+    inst = dataclasses.replace(inst, robots=inst.robots + extra)
+    sol = one_robot_per_task(inst)
+    before = mrta.validate(inst, sol)
+    sol.routes += [Route((), (inst.depot,))] * extra
+    after = mrta.validate(inst, sol)
+    assert after.feasible, [str(v) for v in after.violations]
+    assert (after.robots_used, after.cost) == (before.robots_used, before.cost)
+
+
+@SETTINGS
+@given(st.lists(st.lists(st.integers(0, 6), min_size=1, max_size=9), max_size=5),
+       st.sampled_from([(), ("vertex",), ("swap",), ("vertex", "swap")]))
+def test_collisions_from_paths_equal_collisions_on_the_time_grid(paths, conflicts):
+    """The validator's linear-memory count equals the dense (robots x horizon) count."""
+    from mrta.collisions import count_collisions, count_path_collisions, positions
+
+    assert count_path_collisions(paths, 0, conflicts) == count_collisions(
+        positions(paths, 0), 0, conflicts)
+
+
+@SETTINGS
+@given(st.integers(3, 7), st.integers(3, 7), st.integers(2, 6), st.integers(1, 3),
+       st.integers(0, 10_000))
+def test_generated_instances_with_fewer_robots_than_tasks_have_a_valid_plan(w, h, tasks, robots,
+                                                                             seed):
+    """generate returns only instances its fleet can serve (issue 10), or says why not."""
+    from mrta.generate import _orders
+    from mrta.routes import PathBook, optimal_split
+
+    try:
+        inst = generate_instance(tasks=tasks, robots=robots, battery=w + h + 4, seed=seed,
+                                 size=(w, h), blocked_ratio=0.2)
+    except mrta.InstanceError as exc:
+        assert "\n" not in str(exc)
+        return
+    book = PathBook(inst)
+    for order in _orders(inst):
+        routes = optimal_split(inst, order)
+        if len(routes) <= inst.robots:
+            sol = Solution(inst.name, "test", Status.FEASIBLE, [
+                Route(tuple(inst.tasks[j - 1] for j in r), tuple(book.path(r))) for r in routes])
+            report = mrta.validate(inst, sol)
+            assert report.feasible, [str(v) for v in report.violations]
+            return
+    raise AssertionError(f"{inst.name}: generated, but no plan fits {inst.robots} robots")
