@@ -1,0 +1,247 @@
+"""What the peers share: the routing relaxation in integers, the time budget, the paths and
+the checks around an external routing solver.
+
+A peer is one function that searches the relaxation (:class:`Relaxation`) until a deadline
+and returns its best routing (:class:`Routing`); :func:`solve_relaxation` does the rest, the
+same way for every peer:
+
+1. the budget: the routing search may run until ``ROUTING_SHARE`` of ``time_limit`` (counted
+   from the call, so building the model counts); the paths get the rest;
+2. the routes' cell paths: shortest legs first (checked by the validator: a plan exists from
+   here on), then the robots in collision, most collisions first, are re-planned one at a
+   time by the core's exact single-robot space-time planner (:func:`mrta.planner.plan_route`)
+   against all the others, in up to ``PLAN_ROUNDS`` passes, until none collides or the
+   deadline comes (a re-planning is started only when the previous one's duration still fits);
+3. the validator certifies the final plan (status ``feasible``, never ``optimal``: a peer
+   proves nothing).
+
+:func:`mrta.planner.planned_solution` does step 2 without a deadline; on the 400-task
+warehouse instance of ``benchmarks/peers.py`` it takes 13.7 s, more than a 10 s budget, hence
+the loop with a deadline here (docs/peers.md).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from mrta.errors import MrtaError
+from mrta.export import IntegerCosts, absent_arcs, arc_lengths, integer_costs
+from mrta.instance import Instance
+from mrta.planner import Reservations, joint_cost, own_collisions, plan_route, total_collisions
+from mrta.progress import OnProgress, Progress
+from mrta.routes import PathBook
+from mrta.solution import Route, Solution, Status
+from mrta.validate import certify
+
+DEFAULT_TIME_LIMIT = 10.0  # seconds, when the caller gives none
+ROUTING_SHARE = 0.75  # of the budget for the routing search; the paths get the rest
+PLAN_ROUNDS = 3  # passes over the robots in collision
+
+
+def require(module: str, method: str) -> ModuleType:
+    """Import an optional solver, or raise one line naming the extra that installs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MrtaError(f"method {method} needs the optional extra 'peers': "
+                        "pip install -e '.[peers]'") from None
+
+
+@dataclass(frozen=True)
+class Relaxation:
+    """The routing relaxation in integers (nodes: 0 the depot, 1..n the tasks).
+
+    ``lengths[i, j]`` is the moves from node i to node j (``ABSENT_ARC`` where ``absent``);
+    a route takes its moves plus ``service`` per task and at most ``battery`` steps
+    (:func:`mrta.routes.route_time`); a used route costs ``costs.fixed`` plus
+    ``costs.distance`` per move, in units of ``1 / costs.scale``.
+    """
+
+    lengths: np.ndarray
+    absent: np.ndarray
+    service: int
+    battery: int
+    fleet: int
+    costs: IntegerCosts
+
+    @classmethod
+    def of(cls, instance: Instance) -> Relaxation:
+        return cls(arc_lengths(instance), absent_arcs(instance), int(instance.service_time),
+                   int(instance.battery), int(instance.robots), integer_costs(instance))
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.lengths) - 1
+
+    def durations(self) -> np.ndarray:
+        """Steps of arc (i, j) including the service at i: moves plus service, the time a
+        route spends from arriving at i to arriving at j (the depot serves nothing)."""
+        service = np.full(len(self.lengths), self.service, dtype=np.int64)
+        service[0] = 0
+        return self.lengths + service[:, None]
+
+
+@dataclass
+class Routing:
+    """A peer's answer: its best routes (task nodes, in order; empty routes left out), its
+    own objective (scaled integers; None when it found no feasible routing), and how it went."""
+
+    routes: list[list[int]]
+    objective: int | None
+    first_feasible_s: float | None = None  # seconds from the call to the first feasible one
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """The wall-clock budget of one call, from ``start`` (``time.perf_counter()``)."""
+
+    start: float
+    limit: float
+
+    @property
+    def routing_deadline(self) -> float:
+        return self.start + ROUTING_SHARE * self.limit
+
+    @property
+    def deadline(self) -> float:
+        return self.start + self.limit
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+
+Search = Callable[[Relaxation, Budget, "Reporter", int], Routing]
+
+
+class Reporter:
+    """Tells ``on_progress`` of each better routing a peer finds; its ``plan`` builds the
+    checked plan along the shortest legs on demand, so an interrupted run can still write it."""
+
+    def __init__(self, instance: Instance, method: str, seed: int, book: PathBook,
+                 on_progress: OnProgress | None):
+        self.instance, self.method, self.seed, self.book = instance, method, seed, book
+        self.on_progress = on_progress
+
+    @property
+    def active(self) -> bool:
+        """Whether anyone listens (a peer extracts routes mid-search only then)."""
+        return self.on_progress is not None
+
+    def __call__(self, step: int, routes: list[list[int]], objective: int,
+                 costs: IntegerCosts) -> None:
+        if self.on_progress is None:
+            return
+        frozen = [list(r) for r in routes if r]
+        self.on_progress(Progress(step, costs.unscaled(objective), robots=len(frozen),
+                                  plan=lambda: self.legs(frozen)))
+
+    def legs(self, routes: list[list[int]]) -> Solution:
+        """The routes along their shortest legs, certified."""
+        return certify(self.instance, Solution(
+            self.instance.name, self.method, Status.FEASIBLE,
+            [Route(tuple(self.instance.tasks[j - 1] for j in r), tuple(self.book.path(r)))
+             for r in routes], seed=self.seed))
+
+
+def check_budget(time_limit: float | None) -> float:
+    limit = DEFAULT_TIME_LIMIT if time_limit is None else float(time_limit)
+    if not (limit > 0 and math.isfinite(limit)):
+        raise MrtaError(f"time_limit: expected a positive number of seconds, got {time_limit!r}")
+    return limit
+
+
+def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
+                     time_limit: float | None, on_progress: OnProgress | None,
+                     search: Search) -> Solution:
+    """Route with ``search`` on the relaxation, then plan the paths and certify (module doc).
+
+    ``needs`` is the solver's module, imported (or refused, naming the extra) inside the budget.
+    """
+    budget = Budget(time.perf_counter(), check_budget(time_limit))
+    require(needs, method)
+    relax = Relaxation.of(instance)
+    book = PathBook(instance)
+    report = Reporter(instance, method, seed, book, on_progress)
+    routing = search(relax, budget, report, seed)
+    routing_s = budget.elapsed()
+    stats: dict[str, Any] = {
+        "routing_cost": (None if routing.objective is None
+                         else relax.costs.unscaled(routing.objective)),
+        "routing_s": routing_s, "first_feasible_s": routing.first_feasible_s,
+        "cost_scale": relax.costs.scale, "time_limit": budget.limit, **routing.stats}
+    if routing.objective is None:
+        return Solution(instance.name, method, Status.NO_SOLUTION, seed=seed,
+                        runtime_s=budget.elapsed(), stats=stats)
+    routes = [list(r) for r in routing.routes if r]
+    served = sorted(j for r in routes for j in r)
+    if served != list(range(1, instance.n_tasks + 1)) or len(routes) > instance.robots:
+        raise RuntimeError(f"internal: {method} returned routes that do not serve every task "
+                           f"once with at most {instance.robots} robots: {routes}")
+    legs = report.legs(routes)
+    stats["legs_collisions"] = legs.collisions
+    if on_progress is not None:
+        on_progress(Progress(int(stats.get("iterations", 0)), legs.objective,
+                             robots=legs.robots_used, collisions=legs.collisions,
+                             plan=lambda: legs))
+    started = time.perf_counter()
+    paths, replanned, complete = repair(instance, [list(r.tasks) for r in legs.routes],
+                                        [list(r.path) for r in legs.routes], budget.deadline)
+    sol = certify(instance, Solution(
+        instance.name, method, Status.FEASIBLE,
+        [Route(r.tasks, tuple(p)) for r, p in zip(legs.routes, paths, strict=True)], seed=seed))
+    stats.update(planning_s=time.perf_counter() - started, replanned=replanned,
+                 planner_complete=complete)
+    sol.stats = stats
+    sol.runtime_s = budget.elapsed()
+    if on_progress is not None and replanned:
+        on_progress(Progress(int(stats.get("iterations", 0)), sol.objective,
+                             robots=sol.robots_used, collisions=sol.collisions,
+                             plan=lambda: sol))
+    return sol
+
+
+def repair(instance: Instance, tasks: list[list[int]], paths: list[list[int]],
+           deadline: float) -> tuple[list[list[int]], int, bool]:
+    """Re-plan the robots in collision, most collisions first, each against all the others,
+    keeping a new path when the total cost (moves and collisions) falls.
+
+    ``tasks`` are each robot's task cells in order and ``paths`` its current cells. Returns
+    the paths, how many re-plannings ran, and whether it ended before the deadline.
+    """
+    if not total_collisions(instance, paths):
+        return paths, 0, True
+    best = joint_cost(instance, paths)
+    replanned, last = 0, 0.0
+
+    def others(k: int) -> Reservations:
+        return Reservations.of(instance, paths[:k] + paths[k + 1:])
+
+    for _ in range(PLAN_ROUNDS):
+        count = [own_collisions(instance, paths[k], others(k)) for k in range(len(paths))]
+        colliding = sorted((k for k in range(len(paths)) if count[k]), key=lambda k: -count[k])
+        if not colliding:
+            break
+        improved = False
+        for k in colliding:
+            if time.perf_counter() + last > deadline:
+                return paths, replanned, False
+            started = time.perf_counter()
+            trial = plan_route(instance, tasks[k], others(k))
+            replanned += 1
+            candidate = [*paths[:k], trial, *paths[k + 1:]]
+            cost = joint_cost(instance, candidate)
+            if cost < best - 1e-9:
+                paths, best, improved = candidate, cost, True
+            last = time.perf_counter() - started
+        if not improved:
+            break
+    return paths, replanned, True
