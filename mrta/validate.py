@@ -65,7 +65,7 @@ def validate(instance: Instance, solution: Solution) -> Report:
 
     A route whose path is only ``[depot]`` and that serves nothing is an unused robot
     (SPEC §2): no fixed cost, no violation. ``robots_used`` counts the routes that leave the
-    depot. A path with a cell outside the grid is an ``outside`` violation, and that route
+    depot, and only those count against the fleet. A path with a cell outside the grid is an ``outside`` violation, and that route
     takes no further part (no collisions are counted for it).
     """
     violations: list[Violation] = []
@@ -86,9 +86,9 @@ def validate(instance: Instance, solution: Solution) -> Report:
         served.update(route_served)
         if leaves:  # a robot that never leaves the depot collides with no one
             on_grid.append(route.path)
-    if len(solution.routes) > instance.robots:
-        violations.append(Violation("too_many_routes", f"{len(solution.routes)} routes but only "
-                                    f"{instance.robots} robots"))
+    if used > instance.robots:  # unused robots listed beyond the fleet break no rule
+        violations.append(Violation("too_many_routes", f"{used} routes leave the depot but "
+                                    f"only {instance.robots} robots are available"))
     for cell in instance.tasks:
         if served[cell] == 0:
             violations.append(Violation("missing_task", f"task {cell + 1} is never served"))

@@ -138,11 +138,11 @@ def test_three_robots_in_one_cell_are_three_collisions():
 
 
 def test_a_depot_only_route_is_an_unused_robot_with_no_cost(small):
-    """SPEC §2: a route with no tasks and the path [depot] is an unused robot."""
-    inst = dataclasses.replace(small["corridor-3x3"], robots=3)
+    """SPEC §2: a route with no tasks and the path [depot] is an unused robot: no cost, no
+    violation, even beyond the fleet (corridor-3x3 has two robots, both used)."""
     sol = corridor_solution(objective=146.4, robots_used=2)
     sol.routes.append(Route((), serials(8)))
-    report = mrta.validate(inst, sol)
+    report = mrta.validate(small["corridor-3x3"], sol)
     assert report.feasible, [str(v) for v in report.violations]
     assert report.robots_used == 2
     assert report.cost == pytest.approx(146.4)
