@@ -65,9 +65,9 @@ def validate(instance: Instance, solution: Solution) -> Report:
 
     A route whose path is only ``[depot]`` and that serves nothing is an unused robot
     (SPEC §2): no fixed cost, no violation. ``robots_used`` counts the routes that leave the
-    depot, and only those count against the fleet. A path with a cell outside the grid is an ``outside`` violation, and that route
-    takes no further part (no collisions are counted for it).
-    """
+    depot, and only those count against the fleet. A path with a cell outside the grid is an
+    ``outside`` violation, and that route takes no further part (no collisions are counted
+    for it)."""
     violations: list[Violation] = []
     served: Counter[int] = Counter()
     distance = waits = used = 0
