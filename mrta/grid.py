@@ -21,7 +21,12 @@ from scipy.sparse import csgraph, csr_matrix
 ORTHOGONAL = ((-1, 0), (1, 0), (0, -1), (0, 1))
 DIAGONAL = ((-1, -1), (-1, 1), (1, -1), (1, 1))
 FLOYD_MAX_CELLS = 400
-UNREACHABLE = -1
+# "No leg": the distance of a cell or point that cannot be reached (without passing the depot).
+# It is a distance larger than any battery (instances cap the battery and the service time at
+# 2**31 - 1), so every consumer that adds legs and compares with the battery is right without a
+# special case; and small enough that a sum of a million such legs stays inside int64 (2**62).
+# Test for it with ``d >= UNREACHABLE``.
+UNREACHABLE = 1 << 42
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,9 +95,12 @@ class ShortestPaths:
     """Shortest distances and paths from each point of interest to every cell.
 
     ``points[0]`` is the depot, ``points[1:]`` the tasks in instance order.
-    ``dist[i, cell]`` is the number of moves from point i to ``cell`` (-1 when unreachable),
-    never passing through the depot; ``pred`` holds the predecessors for path recovery.
-    ``matrix`` is the (n+1) x (n+1) distance matrix between the points (the paper's d_ij).
+    ``dist[i, cell]`` is the number of moves from point i to ``cell``, never passing through
+    the depot, and :data:`UNREACHABLE` (a distance larger than any battery) where there is no
+    such path; ``pred`` holds the predecessors for path recovery. ``matrix`` is the
+    (n+1) x (n+1) distance matrix between the points (the paper's d_ij), with
+    :data:`UNREACHABLE` where a leg does not exist: two tasks on either side of the depot,
+    reachable from each other only through it, are never on one route.
     """
 
     points: np.ndarray
@@ -107,9 +115,13 @@ class ShortestPaths:
         m.flags.writeable = False
         object.__setattr__(self, "matrix", m)
 
+    def has_leg(self, i: int, j: int) -> bool:
+        """Whether point j can be reached from point i without passing through the depot."""
+        return bool(self.matrix[i, j] < UNREACHABLE)
+
     def path(self, i: int, j: int) -> list[int]:
         """A shortest cell sequence from point i to point j (both ends included)."""
-        if self.matrix[i, j] < 0:
+        if not self.has_leg(i, j):
             raise ValueError(f"point {j} cannot be reached from point {i}")
         if j == 0 and i != 0:
             return self.path(0, i)[::-1]

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta.collisions import count_collisions, positions
+from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 from mrta.routes import PathBook, route_moves
 from mrta.solution import Route, Solution, Status
@@ -27,14 +28,20 @@ EPS = 1e-7  # per time step: among equal costs, return earlier
 
 @dataclass
 class Reservations:
-    """Cells and edges the other robots hold: occupancy per (t, cell) and moves per t."""
+    """Cells and edges the other robots hold: occupancy per (t, cell) and moves per t.
 
-    occ: np.ndarray  # (battery + 2, cells): robots (not counting the depot) in a cell at t
+    The arrays end two steps after the longest of the other paths (every robot is back on the
+    depot then, and the depot never counts), not at the battery: a battery of 10**9 must not
+    cost 10**9 rows. ``end`` is the first time from which every other robot is on the depot.
+    """
+
+    occ: np.ndarray  # (longest path + 2, cells): robots (not counting the depot) in a cell at t
     moves: list[list[tuple[int, int]]]  # moves[t]: (a, b) for a robot going a -> b at t
+    end: int = 0
 
     @classmethod
     def of(cls, inst: Instance, paths: Sequence[Sequence[int]]) -> Reservations:
-        horizon = max([inst.battery, *(len(p) for p in paths)]) + 2
+        horizon = max([0, *(len(p) for p in paths)]) + 2
         occ = np.zeros((horizon, inst.grid.size), dtype=np.int64)
         moves: list[list[tuple[int, int]]] = [[] for _ in range(horizon)]
         for p in paths:
@@ -45,7 +52,11 @@ class Reservations:
                 a, b = p[t], p[t + 1]
                 if a != b and a != inst.depot and b != inst.depot:
                     moves[t].append((a, b))
-        return cls(occ, moves)
+        end = max([0, *(len(p) - 1 for p in paths)])
+        return cls(occ, moves, end)
+
+    def moves_at(self, t: int) -> list[tuple[int, int]]:
+        return self.moves[t] if t < len(self.moves) else []
 
 
 CORRIDOR = 6  # cells more than this many extra moves off every leg are not searched
@@ -66,7 +77,16 @@ def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
     occ = others.occ[:, cells]
     moves = [[(int(local[a]), int(local[b])) for a, b in ms if local[a] >= 0 and local[b] >= 0]
              for ms in others.moves]
-    path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves)
+    horizon = inst.battery
+    if inst.allow_wait:
+        # Waiting on the depot until every other robot is back, then driving the shortest legs,
+        # makes the fewest moves and no collision: an optimum returns by then, so the search
+        # need not run to the battery.
+        point = {c: k for k, c in enumerate(inst.tasks, start=1)}
+        shortest = route_moves(inst.paths.matrix, [point[c] for c in tasks])
+        horizon = min(horizon, others.end + shortest + inst.service_time * len(tasks))
+    path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves,
+                 horizon)
     return [int(cells[c]) for c in path]
 
 
@@ -78,16 +98,18 @@ def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) 
     dist, d = inst.paths.dist, inst.paths.matrix
     keep = np.zeros(inst.grid.size, dtype=bool)
     for a, b in itertools.pairwise(stops):
-        ok = (dist[a] >= 0) & (dist[b] >= 0)
+        ok = (dist[a] < UNREACHABLE) & (dist[b] < UNREACHABLE)
         keep |= ok & (dist[a] + dist[b] <= d[a, b] + corridor)
     keep[inst.depot] = True
     return np.flatnonzero(keep)
 
 
 def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
-          moves_of_others: list[list[tuple[int, int]]]) -> list[int]:
-    """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``."""
-    s, horizon = inst.service_time, inst.battery
+          moves_of_others: list[list[tuple[int, int]]], horizon: int) -> list[int]:
+    """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``, for
+    routes back on the depot by ``horizon`` (at most the battery). ``occ`` and
+    ``moves_of_others`` may end before it: nobody is off the depot after their end."""
+    s = inst.service_time
     n_cells, n_dirs = nb.shape
     # back-pointer codes beyond the move directions 0..n_dirs-1
     wait_code, serve_code = n_dirs, n_dirs + 1
@@ -99,7 +121,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
     zero = np.zeros(n_cells)
     cost = np.full((m + 1, n_cells), np.inf)
     cost[0, depot] = 0.0
-    back = np.full((horizon + 1, m + 1, n_cells), -1, dtype=np.int8)
+    back: list[np.ndarray] = [np.full((m + 1, n_cells), -1, dtype=np.int8)]  # one per step
     pending: dict[int, list[tuple[int, float]]] = {}  # time -> [(stage, cost)]: services ending
     swap_add = np.zeros((n_cells, n_dirs))
     depot_nbrs = nb[depot][nb[depot] >= 0]
@@ -108,7 +130,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
     vertex_pen = pen if inst.vertex_conflicts else 0.0
 
     def collide(t: int) -> np.ndarray:
-        return pen * occ[t] if inst.vertex_conflicts else zero
+        return pen * occ[t] if inst.vertex_conflicts and t < len(occ) else zero
 
     for t in range(horizon):
         if m and s > 0:  # a service of task k+1 starting now ends at t + s
@@ -129,7 +151,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         gathered = cost[:, src]  # (stages, cells, dirs): the cost where we would come from
         gathered[:, ~valid] = np.inf
         gathered += dc
-        if inst.swap_conflicts and moves_of_others[t]:
+        if inst.swap_conflicts and t < len(moves_of_others) and moves_of_others[t]:
             touched = []
             for a, b in moves_of_others[t]:  # another robot goes a -> b; our b -> a crosses it
                 slot = np.flatnonzero(nb[a] == b)
@@ -163,7 +185,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
                 if new[k, j] < new[k + 1, j]:
                     new[k + 1, j] = new[k, j]
                     arg[k + 1, j] = instant_code
-        back[t + 1] = arg
+        back.append(arg)
         cost = new
     if end_t < 0:
         raise ValueError("no path serves these tasks within the battery")
@@ -171,7 +193,7 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
                   depot_wait_code, instant_code)
 
 
-def _trace(nb: np.ndarray, depot: int, s: int, back: np.ndarray, end_t: int, end_cell: int,
+def _trace(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: int, end_cell: int,
            m: int, wait_code: int, serve_code: int, depot_wait_code: int,
            instant_code: int) -> list[int]:
     rev = [depot]
@@ -180,7 +202,7 @@ def _trace(nb: np.ndarray, depot: int, s: int, back: np.ndarray, end_t: int, end
         rev.append(cell)
         if t == 0:
             break
-        code = int(back[t, k, cell])
+        code = int(back[t][k, cell])
         if code == instant_code:
             rev.pop()
             k -= 1
@@ -234,12 +256,14 @@ def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) ->
     arr = np.asarray(path, dtype=np.int64)
     n = 0
     if inst.vertex_conflicts:
-        keep = arr != inst.depot
-        n += int(others.occ[np.arange(len(arr))[keep], arr[keep]].sum())
+        times = np.arange(len(arr))
+        keep = (arr != inst.depot) & (times < len(others.occ))
+        n += int(others.occ[times[keep], arr[keep]].sum())
     if inst.swap_conflicts:
         for t in range(len(path) - 1):
-            if others.moves[t] and path[t] != path[t + 1]:
-                n += others.moves[t].count((path[t + 1], path[t]))
+            moves = others.moves_at(t)
+            if moves and path[t] != path[t + 1]:
+                n += moves.count((path[t + 1], path[t]))
     return n
 
 

@@ -3,7 +3,10 @@ permutation into routes, the optimal split (Prins 2004), and the cell paths alon
 Shared by the GAs, the MILP's starting incumbent and the exact decomposition.
 
 Tasks here are *points*: 1..n index ``instance.tasks`` (0 is the depot), as in the paper's
-distance matrix d_ij.
+distance matrix d_ij. A leg that does not exist (two tasks that reach each other only through
+the depot, which no route passes mid-way) has the distance :data:`mrta.grid.UNREACHABLE`,
+longer than any battery: every route time and battery test below is then right as it stands,
+and a task reachable only through the depot gets a route of its own.
 """
 
 from __future__ import annotations

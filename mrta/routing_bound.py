@@ -118,3 +118,15 @@ def tour_order(inst: Instance, h: np.ndarray, subset: int) -> list[int]:
         order.append(i)
         mask, j = prev, i
     return [x + 1 for x in reversed(order)]
+
+
+def simple_bound(inst: Instance) -> float:
+    """A lower bound on every feasible solution's cost, for any number of tasks: at least
+    ``robots_lower_bound()`` robots pay the fixed cost; each task is entered along a leg from
+    some other point (at least its cheapest way in) and each robot makes a last leg home (at
+    least the cheapest one). Weak, but O(n^2) where the relaxation is exponential."""
+    d = inst.paths.matrix.astype(np.float64)
+    np.fill_diagonal(d, np.inf)
+    into = float(d[:, 1:].min(axis=0).sum())
+    robots = inst.robots_lower_bound()
+    return inst.fixed_cost * robots + inst.distance_cost * (into + robots * float(d[1:, 0].min()))

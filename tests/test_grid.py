@@ -10,7 +10,7 @@ from conftest import shared_map
 
 import mrta
 from mrta.generate import generate_instance
-from mrta.grid import Grid, shortest_paths
+from mrta.grid import UNREACHABLE, Grid, shortest_paths
 from mrta.movingai import read_map
 
 
@@ -110,3 +110,17 @@ def test_paper_distances_match_the_papers_route(paper: mrta.Instance):
     order = [paper.tasks.index(c - 1) + 1 for c in (245, 196, 235, 267)]
     legs = [0, *order, 0]
     assert sum(int(d[a, b]) for a, b in itertools.pairwise(legs)) == 15
+
+
+@pytest.mark.parametrize("method", ["floyd", "bfs"])
+def test_no_path_is_the_unreachable_sentinel_in_distances_and_matrix(method):
+    """Blocked cells, and tasks reachable from each other only through the depot, are at
+    distance UNREACHABLE (more than any battery), the same for both back ends."""
+    rows = ["..@..", ".....", "..@.."]  # the depot at the centre is the only way across
+    free = np.array([[c == "." for c in r] for r in rows], dtype=bool).ravel()
+    g = Grid(5, 3, free, 8)
+    sp = shortest_paths(g, np.array([7, 0, 4]), method)
+    assert sp.dist[0, 2] == UNREACHABLE  # a blocked cell
+    assert sp.dist[1, 4] == UNREACHABLE  # across the depot
+    assert sp.matrix[1, 2] == sp.matrix[2, 1] == UNREACHABLE
+    assert sp.matrix[0, 1] == sp.matrix[1, 0] == 2 and not sp.has_leg(1, 2)

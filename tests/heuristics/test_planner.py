@@ -60,3 +60,16 @@ def test_no_path_within_the_battery_raises(small):
     tight = dataclasses.replace(inst, battery=8)  # each corner alone still fits
     with pytest.raises(ValueError, match="within the battery"):
         plan_route(tight, list(tight.tasks), Reservations.of(tight, []))
+
+
+@pytest.mark.parametrize("name", ["corridor-3x3-wait", "corridor-3x3", "detour-4x4-wait"])
+def test_a_battery_of_a_billion_plans_the_same_paths_without_battery_sized_arrays(small, name):
+    """Reservations end with the other paths, and with waits the search ends once waiting
+    for every other robot to be back and driving the shortest legs would do: the plan is the
+    one the small battery gives."""
+    inst = small[name]
+    huge = dataclasses.replace(inst, battery=10**9)
+    routes = [[inst.tasks[0]], [inst.tasks[1]]]
+    assert Reservations.of(huge, [[inst.depot, 4, inst.depot]]).occ.shape[0] == 5
+    assert joint_cost(huge, plan_all(huge, routes)) == pytest.approx(
+        joint_cost(inst, plan_all(inst, routes)))
