@@ -16,7 +16,7 @@ same way for every peer:
    proves nothing).
 
 :func:`mrta.planner.planned_solution` does step 2 without a deadline; on the 400-task
-warehouse instance of ``benchmarks/peers.py`` it takes 13.7 s, more than a 10 s budget, hence
+warehouse instance of ``benchmarks/peers.py`` it takes 17 s, more than a 10 s budget, hence
 the loop with a deadline here (docs/peers.md).
 """
 
@@ -35,7 +35,7 @@ import numpy as np
 from mrta.errors import MrtaError
 from mrta.export import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.instance import Instance
-from mrta.planner import Reservations, joint_cost, own_collisions, plan_route, total_collisions
+from mrta.planner import Reservations, joint_cost, own_collisions, plan_route
 from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
 from mrta.solution import Route, Solution, Status
@@ -217,25 +217,20 @@ def repair(instance: Instance, tasks: list[list[int]], paths: list[list[int]],
     ``tasks`` are each robot's task cells in order and ``paths`` its current cells. Returns
     the paths, how many re-plannings ran, and whether it ended before the deadline.
     """
-    if not total_collisions(instance, paths):
-        return paths, 0, True
     best = joint_cost(instance, paths)
     replanned, last = 0, 0.0
-
-    def others(k: int) -> Reservations:
-        return Reservations.of(instance, paths[:k] + paths[k + 1:])
-
     for _ in range(PLAN_ROUNDS):
-        count = [own_collisions(instance, paths[k], others(k)) for k in range(len(paths))]
+        count = collisions_per_robot(instance, paths)
         colliding = sorted((k for k in range(len(paths)) if count[k]), key=lambda k: -count[k])
         if not colliding:
-            break
+            return paths, replanned, True
         improved = False
         for k in colliding:
             if time.perf_counter() + last > deadline:
                 return paths, replanned, False
             started = time.perf_counter()
-            trial = plan_route(instance, tasks[k], others(k))
+            rest = paths[:k] + paths[k + 1:]
+            trial = plan_route(instance, tasks[k], Reservations.of(instance, rest))
             replanned += 1
             candidate = [*paths[:k], trial, *paths[k + 1:]]
             cost = joint_cost(instance, candidate)
@@ -245,3 +240,12 @@ def repair(instance: Instance, tasks: list[list[int]], paths: list[list[int]],
         if not improved:
             break
     return paths, replanned, True
+
+
+def collisions_per_robot(instance: Instance, paths: list[list[int]]) -> list[int]:
+    """Each robot's collisions with all the others (one reservation table for all: a robot's
+    own cells count once each against it, its own moves never cross themselves)."""
+    everyone = Reservations.of(instance, paths)
+    depot = instance.depot
+    return [own_collisions(instance, p, everyone)
+            - (sum(c != depot for c in p) if instance.vertex_conflicts else 0) for p in paths]
