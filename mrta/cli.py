@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import NoReturn, TypeVar
 
 from mrta.errors import MrtaError
+from mrta.grid import UNREACHABLE
 from mrta.instance import read_instance
 from mrta.solution import read_solution
 from mrta.validate import validate
@@ -93,7 +94,10 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(f"distance matrix (moves; shortest paths, {inst.paths.method}):")
         print(" " * width + "".join(f"{x:>{width}}" for x in labels))
         for label, row in zip(labels, d, strict=True):
-            print(f"{label:>{width}}" + "".join(f"{v:>{width}}" for v in row))
+            print(f"{label:>{width}}" + "".join(
+                f"{'-' if v >= UNREACHABLE else v:>{width}}" for v in row))
+        if (d >= UNREACHABLE).any():
+            print("  - : no leg (the only way between the two passes the depot)")
     else:
         print(f"distance matrix: {d.shape[0]} x {d.shape[1]} (not printed; --max-matrix "
               f"{inst.n_tasks} prints it); depot-task distances {int(d[0, 1:].min())}.."
@@ -136,8 +140,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     if args.map is not None and args.blocked_ratio:
         raise UsageError("--blocked-ratio goes with --size, not with --map")
+    if args.scen is not None and args.map is None:
+        raise UsageError("--scen goes with --map (the scenario's map)")
+    if args.seed is None and args.scen is None:
+        raise UsageError("--seed is required (the same seed gives the same file)")
     inst = generate_instance(
-        tasks=args.tasks, robots=args.robots, battery=args.battery, seed=args.seed,
+        tasks=args.tasks, robots=args.robots, battery=args.battery,
+        seed=0 if args.seed is None else args.seed,
         map_path=args.map, scen_path=args.scen, size=args.size, blocked_ratio=args.blocked_ratio,
         service_time=args.service_time, connectivity=args.connectivity,
         allow_wait=args.allow_wait, conflicts=args.conflicts, name=args.name)
@@ -227,7 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="let robots wait in a cell (default: no waits, the paper's rule)")
     gen.add_argument("--conflicts", type=_conflicts, default=("vertex",), metavar="KINDS",
                      help="collision kinds counted: vertex or vertex,swap (default vertex)")
-    gen.add_argument("--seed", type=int, required=True, metavar="S")
+    gen.add_argument("--seed", type=int, metavar="S",
+                     help="random seed (required, except with --scen, which draws nothing)")
     gen.add_argument("--name", help="instance name (default describes the arguments)")
     gen.add_argument("--out", metavar="FILE.toml", help="write here (default: stdout)")
     gen.set_defaults(func=cmd_generate)
