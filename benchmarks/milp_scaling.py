@@ -3,6 +3,12 @@
     python benchmarks/milp_scaling.py [--time-limit 60] [--families side,tasks,robots,battery]
     python benchmarks/milp_scaling.py --switches     # what each strengthening does to one model
     python benchmarks/milp_scaling.py --seeds 1-5    # the base 8x8 case, seed by seed
+    python benchmarks/milp_scaling.py --memory       # measure what milp.model.estimate assumes
+
+``--memory`` builds models from 0.5 to 13 million nonzeros, each in a fresh process, passes
+them to HiGHS through each back end with a 0.5 s limit, and prints peak memory and seconds per
+nonzero: building, passing (cvxpy's compile, highspy's copy) and HiGHS' overrun of its limit
+(its presolve does not watch the clock). The constants in milp/model.py come from this table.
 
 Instances are generated (seed 1 unless --seed): an 8x8 grid with 6 blocked cells, 5 tasks,
 3 robots, battery 24, service 2, costs 60/2/0.6, no waits, varied one parameter at a time.
@@ -14,6 +20,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import subprocess
+import sys
 import time
 
 from _common import print_table
@@ -43,7 +52,14 @@ def main() -> None:
     ap.add_argument("--seeds", help="solve the base case for these seeds (e.g. 1-5) instead")
     ap.add_argument("--bare", action="store_true",
                     help="solve with every strengthening switched off (the direct model)")
+    ap.add_argument("--memory", action="store_true",
+                    help="measure peak memory and seconds per nonzero of build + HiGHS")
+    ap.add_argument("--child", nargs=6, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        return measure_child(*args.child)
+    if args.memory:
+        return memory()
     if args.switches:
         return switches(args.seed)
     opts = Options(prune=False, symmetry=False, robot_lower_bound=False, robot_upper_bound=False,
@@ -72,6 +88,61 @@ def main() -> None:
     print_table(["family", "value", "variables", "constraints", "robot copies", "build s",
                  "compile s", "HiGHS s", "total s", "status", "gap", "build+compile/HiGHS"],
                 rows)
+
+
+MEMORY_CASES = [  # (side, tasks, robots, battery, robot copies)
+    (12, 7, 4, 40, 4), (16, 8, 5, 60, 5), (24, 10, 4, 100, 3), (32, 12, 6, 150, 4),
+]
+
+
+def memory() -> None:
+    """One fresh process per (model, back end): peak memory and seconds per nonzero."""
+    rows = []
+    for case in MEMORY_CASES:
+        for backend in ("cvxpy", "highspy"):
+            out = subprocess.run([sys.executable, __file__, "--child", backend,
+                                  *(str(c) for c in case)],
+                                 capture_output=True, text=True, check=False)
+            if out.returncode:
+                print(f"{case} {backend} failed: {out.stderr.strip()[-300:]}", file=sys.stderr)
+                continue
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            nnz = r["nonzeros"]
+            rows.append([*case, backend, nnz, r["columns"] + r["rows"],
+                         round(r["peak_gb"], 3), round(r["peak_gb"] * 2**30 / nnz),
+                         round(r["estimate_gb"], 3), round(1e9 * r["build_s"] / nnz),
+                         round(1e9 * r["pass_s"] / nnz), round(1e9 * r["overrun_s"] / nnz),
+                         round(r["estimate_s"], 2), round(r["build_s"] + r["pass_s"]
+                                                          + r["overrun_s"], 2)])
+    print_table(["side", "tasks", "robots", "battery", "copies", "backend", "nonzeros",
+                 "columns+rows", "peak GB", "bytes/nz", "estimate GB", "build ns/nz",
+                 "pass ns/nz", "HiGHS overrun ns/nz", "estimate s", "measured s"], rows)
+
+
+def measure_child(backend: str, side: str, tasks: str, fleet: str, battery: str,
+                  copies: str) -> None:
+    """(in a fresh process) build, pass to HiGHS, run it 0.5 s; print the figures as JSON."""
+    import resource
+
+    from milp.model import estimate
+    from milp.solver import solve_model
+
+    robots = int(copies)
+    inst = instance(1, int(side), int(tasks), int(fleet), int(battery))
+    __import__(backend)
+    _ = inst.paths
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    size = estimate(inst, robots=robots, cutoff=True)
+    t0 = time.perf_counter()
+    model = build(inst, robots=robots, cutoff=1e6)
+    build_s = time.perf_counter() - t0
+    raw = solve_model(model, backend=backend, time_limit=0.5)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+    print(json.dumps({"nonzeros": size.nonzeros, "columns": size.columns, "rows": size.rows,
+                      "peak_gb": peak / 2**30, "estimate_gb": size.memory_bytes(backend) / 2**30,
+                      "estimate_s": size.seconds(backend), "build_s": build_s,
+                      "pass_s": raw.get("compile_s", 0.0),
+                      "overrun_s": max(0.0, raw.get("solve_s", 0.0) - 0.5)}))
 
 
 def switches(seed: int) -> None:

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse
 
+from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 
 MOVE, WAIT, DEPART, RETURN = 0, 1, 2, 3
@@ -115,10 +117,177 @@ class TimeExpandedModel:
         return int(self.a_eq.nnz + self.a_ub.nnz)
 
 
+class OutOfTime(Exception):
+    """The build passed its deadline; nothing was returned (``milp.solve`` keeps its
+    incumbent)."""
+
+
+@dataclass(frozen=True)
+class ModelSize:
+    """What :func:`build` would make, counted without building it (:func:`estimate`)."""
+
+    robots: int
+    horizon: int
+    nodes_per_robot: int
+    arcs_per_robot: int
+    services_per_robot: int
+    columns: int
+    binaries: int
+    rows: int
+    nonzeros: int
+    dense_cells: int  # (horizon + 1) x cells: the build's per-time tables
+
+    def memory_bytes(self, backend: str) -> float:
+        """Peak bytes of building the model, passing it to HiGHS through ``backend`` and
+        HiGHS' presolve (measured: ``benchmarks/milp_scaling.py --memory``)."""
+        return MEMORY_PER_NONZERO[backend] * self.nonzeros \
+            + MEMORY_PER_COLUMN[backend] * (self.columns + self.rows) + 9.0 * self.dense_cells
+
+    def prepare_seconds(self, backend: str) -> float:
+        """Seconds to build the model and pass it to HiGHS (cvxpy's compile, highspy's copy)."""
+        return (SECONDS_PER_NONZERO["build"] + SECONDS_PER_NONZERO[backend]) * self.nonzeros
+
+    def overrun_seconds(self, backend: str) -> float:
+        """Seconds HiGHS runs past its time limit on this model (its presolve does not watch
+        the clock, and cvxpy sets HiGHS up after handing it the limit)."""
+        return SECONDS_PER_NONZERO["overrun " + backend] * self.nonzeros
+
+    def describe(self, backend: str) -> str:
+        gib = self.memory_bytes(backend) / 2**30
+        return (f"{self.columns:,} columns, {self.nonzeros:,} nonzeros ({self.robots} robot "
+                f"copies over {self.horizon} steps), about {gib:.1f} GB to build and pass to "
+                f"HiGHS through {backend}")
+
+
+# Measured on this project's models (benchmarks/milp_scaling.py --memory, 0.5 to 19 million
+# nonzeros, 2 shared cores), rounded up: peak resident bytes above the interpreter's per
+# nonzero and per column or row, and seconds per nonzero.
+MEMORY_PER_NONZERO = {"cvxpy": 340.0, "highspy": 200.0}
+MEMORY_PER_COLUMN = {"cvxpy": 120.0, "highspy": 80.0}
+SECONDS_PER_NONZERO = {"build": 1.0e-7, "cvxpy": 1.0e-6, "highspy": 3.0e-7,
+                       "overrun cvxpy": 8.0e-7, "overrun highspy": 4.0e-7}
+
+
+def _windows(inst: Instance, horizon: int, prune: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(first, last): cell v has a node (v, t) for t = first[v]..last[v] (none where
+    first > last). Nodes exist for t = 1..horizon-1 at free cells other than the depot; with
+    ``prune``, only where the depot is d(v) <= t moves away and t + d(v) <= horizon."""
+    grid, depot = inst.grid, inst.depot
+    first = np.ones(grid.size, dtype=np.int64)
+    last = np.full(grid.size, horizon - 1, dtype=np.int64)
+    ok = grid.free.copy()
+    if prune:
+        d0 = inst.paths.dist[0].astype(np.int64)  # moves from the depot, never through it
+        ok &= d0 < UNREACHABLE
+        first = np.maximum(first, d0)
+        last = np.minimum(last, horizon - d0)
+    ok[depot] = False
+    first[~ok], last[~ok] = 1, 0
+    return first, last
+
+
+def _overlap(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+    return np.maximum(0, np.minimum(a1, b1) - np.maximum(a0, b0) + 1)
+
+
+def _effective(inst: Instance, robots: int | None, horizon: int | None, options: Options | None,
+               assignment: list[frozenset[int]] | None) -> tuple[int, int, Options]:
+    opts = options or Options()
+    k_count = inst.robots if robots is None else robots
+    if assignment is not None:
+        k_count = len(assignment)
+        opts = Options(prune=opts.prune, symmetry=False, robot_lower_bound=False,
+                       robot_upper_bound=False, cutoff=False, routing_bound=False)
+    horizon = inst.battery if horizon is None else min(horizon, inst.battery)
+    if k_count < 1:
+        raise ValueError("the model needs at least one robot")
+    return k_count, horizon, opts
+
+
+def estimate(instance: Instance, robots: int | None = None, horizon: int | None = None,
+             options: Options | None = None, cutoff: bool = False, floor: bool = False,
+             assignment: list[frozenset[int]] | None = None) -> ModelSize:
+    """The size of ``build(instance, ...)`` (same arguments; ``cutoff`` and ``floor`` say
+    whether those rows are added), counted from each cell's time window in O(cells): no
+    array as long as the horizon is made, so a battery of 10**9 is measured, not built."""
+    inst = instance
+    K, H, opts = _effective(inst, robots, horizon, options, assignment)
+    s, depot, nb = inst.service_time, inst.depot, inst.grid.neighbors
+    first, last = _windows(inst, H, opts.prune)
+    n_t = np.maximum(0, last - first + 1)
+    nodes = int(n_t.sum())
+    wait = inst.allow_wait
+    dn = nb[depot][nb[depot] >= 0]
+    # departures at every step with waits (waiting on the depot first), else at t = 0 only
+    depart = int(n_t[dn].sum()) if wait else int(((first[dn] <= 1) & (last[dn] >= 1)).sum())
+    u = np.repeat(np.arange(inst.grid.size), nb.shape[1])
+    v = nb.ravel()
+    live = (v >= 0) & (n_t[u] > 0)
+    u, v = u[live], v[live]
+    into = v == depot
+    ret = int(n_t[u[into]].sum())
+    u, v = u[~into], v[~into]
+    moves = int(_overlap(first[u], last[u], first[v] - 1, last[v] - 1).sum())
+    waits = int(np.maximum(0, n_t - 1).sum()) if wait else 0
+    arcs = depart + ret + moves + waits
+    tasks = np.asarray(inst.tasks, dtype=np.int64)
+    n_y = int(np.maximum(0, last[tasks] - s - first[tasks] + 1).sum())
+    heads, tails = depart + moves + waits, moves + waits + ret
+    flow_nz = heads + tails + (2 * n_y if s > 0 else 0)
+    rows = K * nodes + 2 * K + inst.n_tasks
+    nnz = K * flow_nz + K * (depart + 1) + K * (ret + 1) + K * n_y
+    if s == 0:  # (9): each service against the arrivals at its node
+        indeg = 0
+        for j in tasks.tolist():
+            lo, hi = int(first[j]), int(last[j])
+            if hi < lo:
+                continue
+            nbr = nb[j][nb[j] >= 0]
+            nbr = nbr[nbr != depot]
+            indeg += int(_overlap(np.full(len(nbr), lo), np.full(len(nbr), hi), first[nbr] + 1,
+                                  last[nbr] + 1).sum())
+            if wait:
+                indeg += hi - lo
+            if depot in nb[j]:
+                indeg += (hi - lo + 1) if wait else int(lo <= 1 <= hi)
+        rows += K * n_y
+        nnz += K * (indeg + n_y)
+    pairs = K * (K - 1) // 2
+    n_c = pairs * nodes if inst.vertex_conflicts and inst.penalty > 0 else 0
+    if n_c:
+        rows += n_c
+        nnz += pairs * (2 * (heads + s * n_y) + nodes)
+    n_edges = 0
+    if inst.swap_conflicts and inst.penalty > 0 and pairs:
+        a, b = u[u < v], v[u < v]
+        n_edges = int(np.maximum(0, np.minimum(last[a], last[b])
+                                 - np.maximum(first[a], first[b])).sum())
+    n_s = pairs * n_edges
+    rows += 2 * n_s
+    nnz += 6 * n_s
+    if opts.symmetry and K > 1:
+        rows += K - 1
+        nnz += 2 * (K - 1)
+    if opts.robot_lower_bound and not opts.symmetry:
+        rows += 1
+        nnz += K
+    priced = (K * (arcs - waits) if inst.distance_cost > 0 else 0) \
+        + (K if inst.fixed_cost > 0 else 0) + (n_c + n_s if inst.penalty > 0 else 0)
+    for present in (cutoff, floor):
+        if present:
+            rows += 1
+            nnz += priced
+    n_bin = K * (arcs + n_y + 1)
+    return ModelSize(robots=K, horizon=H, nodes_per_robot=nodes, arcs_per_robot=arcs,
+                     services_per_robot=n_y, columns=n_bin + n_c + n_s, binaries=n_bin,
+                     rows=rows, nonzeros=nnz, dense_cells=(H + 1) * inst.grid.size)
+
+
 def build(instance: Instance, robots: int | None = None, horizon: int | None = None,
           options: Options | None = None, cutoff: float | None = None,
-          floor: float | None = None,
-          assignment: list[frozenset[int]] | None = None) -> TimeExpandedModel:
+          floor: float | None = None, assignment: list[frozenset[int]] | None = None,
+          deadline: float | None = None,
+          progress: Callable[[float], None] | None = None) -> TimeExpandedModel:
     """Build the time-expanded MILP of ``instance``.
 
     Parameters
@@ -136,42 +305,48 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         if given, robot k serves exactly the tasks (0-based indices) of ``assignment[k]`` and
         every robot is used: the sub-problem of a fixed task allocation (paths, orders and
         collisions still free). Symmetry breaking is then off.
+    deadline
+        a ``time.perf_counter()`` instant: past it the build stops with :class:`OutOfTime`.
+    progress
+        called with the share of the matrix built so far (0..1), for a progress bar.
+
+    :func:`estimate` gives the size of the result without building it; check it first.
     """
     t0 = time.perf_counter()
     inst = instance
-    opts = options or Options()
-    k_count = inst.robots if robots is None else robots
-    if assignment is not None:
-        k_count = len(assignment)
-        opts = Options(prune=opts.prune, symmetry=False, robot_lower_bound=False,
-                       robot_upper_bound=False, cutoff=False, routing_bound=False)
-    horizon = inst.battery if horizon is None else min(horizon, inst.battery)
-    if k_count < 1:
-        raise ValueError("the model needs at least one robot")
+    K, horizon, opts = _effective(inst, robots, horizon, options, assignment)
+    size = estimate(inst, robots=K, horizon=horizon, options=opts,
+                    cutoff=cutoff is not None, floor=floor is not None)
+    done = [0]
+
+    def tick(nonzeros: int) -> None:
+        """Count built nonzeros; stop at the deadline."""
+        done[0] += nonzeros
+        if progress is not None:
+            progress(min(1.0, done[0] / max(1, size.nonzeros)))
+        if deadline is not None and time.perf_counter() > deadline:
+            raise OutOfTime
+
     grid, depot, s = inst.grid, inst.depot, inst.service_time
     n_cells = grid.size
-    d0 = inst.paths.dist[0].astype(np.int64)  # moves from the depot, never through it
-    reach = d0 >= 0
-    reach[depot] = False
+    first, last = _windows(inst, horizon, opts.prune)
 
-    # nodes: (cell, t) for t = 1..horizon-1, non-depot cells
-    times = np.arange(horizon + 1)
-    exists = np.zeros((horizon + 1, n_cells), dtype=bool)
-    for t in range(1, horizon):
-        if opts.prune:
-            exists[t] = reach & (d0 <= t) & (t + d0 <= horizon)
-        else:
-            exists[t] = grid.free & (np.arange(n_cells) != depot)
+    # nodes: (cell, t) for t = 1..horizon-1, non-depot cells, within each cell's window
+    times = np.arange(horizon + 1)[:, None]
+    exists = (times >= first[None, :]) & (times <= last[None, :])
+    del times
     node_of = np.full((horizon + 1, n_cells), -1, dtype=np.int64)
     node_t, node_c = np.nonzero(exists)
     node_of[node_t, node_c] = np.arange(len(node_t))
-    del times
+    tick(0)
 
     # arcs, built time step by time step
     tails, heads, ats, kinds = [], [], [], []
     nb = grid.neighbors
     depot_nbrs = nb[depot][nb[depot] >= 0]
     for t in range(horizon):
+        if t % 64 == 0:
+            tick(0)
         if t == 0 or inst.allow_wait:  # (2) departure from platform 0; later ones wait there
             ok = depot_nbrs[exists[t + 1, depot_nbrs]] if t + 1 < horizon else depot_nbrs[:0]
             tails.append(np.full(len(ok), depot))
@@ -209,16 +384,15 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     arc_head = np.concatenate(heads).astype(np.int64)
     arc_time = np.concatenate(ats).astype(np.int64)
     arc_kind = np.concatenate(kinds).astype(np.int64)
+    del tails, heads, ats, kinds
     n_arcs = len(arc_tail)
 
     # service variables: task j served from t to t+s; (7) the robot then leaves at t+s+1
     y_task_l, y_time_l = [], []
     for i, j in enumerate(inst.tasks):
-        ts = np.arange(1, horizon)
-        ok = exists[ts, j] & (ts + s <= horizon - 1)
-        ok &= exists[np.minimum(ts + s, horizon), j]
-        y_task_l.append(np.full(int(ok.sum()), i))
-        y_time_l.append(ts[ok])
+        ts = np.arange(int(first[j]), int(last[j]) - s + 1)
+        y_task_l.append(np.full(len(ts), i))
+        y_time_l.append(ts)
     y_task = np.concatenate(y_task_l).astype(np.int64)
     y_time = np.concatenate(y_time_l).astype(np.int64)
     n_y = len(y_task)
@@ -229,6 +403,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     tail_node = np.where(arc_kind == DEPART, -1, node_of[arc_time, arc_tail])
     y_start = node_of[y_time, y_cell]
     y_end = node_of[y_time + s, y_cell]
+    del exists
 
     # one robot's conservation matrix (7)-(8): rows = nodes, columns = [arcs, y]
     has_head, has_tail = head_node >= 0, tail_node >= 0
@@ -241,7 +416,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         keep = np.ones(len(rows), dtype=bool)
         keep[-2 * n_y :] = False
         rows, cols, vals = rows[keep], cols[keep], vals[keep]
-    flow = sparse.csr_matrix((vals, (rows, cols)), shape=(n_nodes, n_arcs + n_y))
+    flow = sparse.coo_matrix((vals, (rows, cols)), shape=(n_nodes, n_arcs + n_y))
 
     # one robot's occupancy (the paper's y_jkt in (10)-(11) means "is at j at t"):
     # arriving by an arc, or staying in a service begun 1..s steps before
@@ -251,118 +426,108 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         occ_rows.append(node_of[y_time + q, y_cell])
         occ_cols.append(n_arcs + np.arange(n_y))
     occ_r = np.concatenate(occ_rows)
-    occ = sparse.csr_matrix((np.ones(len(occ_r)), (occ_r, np.concatenate(occ_cols))),
-                            shape=(n_nodes, n_arcs + n_y))
+    occ_c = np.concatenate(occ_cols)
+    del occ_rows, occ_cols, node_of
+    tick(0)
 
-    K = k_count
     pairs = [(k, p) for k in range(K) for p in range(k + 1, K)]
     n_bin = K * (n_arcs + n_y + 1)
     per_robot = n_arcs + n_y
-
-    def robot_block(mat: sparse.csr_matrix, k: int) -> sparse.coo_matrix:
-        """``mat`` (over one robot's [arcs, y]) placed at robot k's columns."""
-        m = mat.tocoo()
-        cols = np.where(m.col < n_arcs, k * n_arcs + m.col, K * n_arcs + k * n_y + (m.col - n_arcs))
-        return sparse.coo_matrix((m.data, (m.row, cols)), shape=(m.shape[0], n_bin))
-
-    eq_blocks: list[sparse.spmatrix] = []
-    eq_rhs: list[np.ndarray] = []
-    ub_blocks: list[sparse.spmatrix] = []
-    ub_rhs: list[np.ndarray] = []
     used_col = K * per_robot + np.arange(K)
 
-    for k in range(K):
-        eq_blocks.append(robot_block(flow, k))  # (7)-(8)
-        eq_rhs.append(np.zeros(n_nodes))
-    # (2) a used robot leaves once; (3) and returns once; (4)-(5) hold by construction:
-    # no arc enters platform 0 or leaves platform n+1
-    depart = np.flatnonzero(arc_kind == DEPART)
-    ret = np.flatnonzero(arc_kind == RETURN)
-    rows_l, cols_l, vals_l = [], [], []
-    for k in range(K):
-        for r, arcs in ((2 * k, depart), (2 * k + 1, ret)):
-            rows_l += [np.full(len(arcs) + 1, r)]
-            cols_l += [np.append(k * n_arcs + arcs, used_col[k])]
-            vals_l += [np.append(np.ones(len(arcs)), -1.0)]
-    eq_blocks.append(sparse.coo_matrix((np.concatenate(vals_l), (np.concatenate(rows_l),
-                                        np.concatenate(cols_l))), shape=(2 * K, n_bin)))
-    eq_rhs.append(np.zeros(2 * K))
-    # (6) every task served exactly once
-    cols = np.concatenate([K * n_arcs + k * n_y + np.arange(n_y) for k in range(K)])
-    rows = np.tile(y_task, K)
-    eq_blocks.append(sparse.coo_matrix((np.ones(len(cols)), (rows, cols)),
-                                       shape=(inst.n_tasks, n_bin)))
-    eq_rhs.append(np.ones(inst.n_tasks))
-    if s == 0:  # (9) a service needs the robot there: y <= arrivals at (j, t)
-        arrive = sparse.csr_matrix((np.ones(has_head.sum()), (head_node[has_head],
-                                    np.flatnonzero(has_head))), shape=(n_nodes, n_arcs + n_y))
-        pick = sparse.csr_matrix((np.ones(n_y), (np.arange(n_y), y_start)), shape=(n_y, n_nodes))
-        ylink = sparse.hstack([-(pick @ arrive)[:, :n_arcs], sparse.eye(n_y)]).tocsr()
-        for k in range(K):
-            ub_blocks.append(robot_block(ylink, k))
-            ub_rhs.append(np.zeros(n_y))
+    def column(k: int, local: np.ndarray) -> np.ndarray:
+        """Robot k's column of one robot's [arcs, y] column ``local``."""
+        return np.where(local < n_arcs, k * n_arcs + local, K * n_arcs + k * n_y + (local - n_arcs))
 
     # (10)-(11) vertex collisions on occupancy: C >= occ_k + occ_p - 1
     n_c = len(pairs) * n_nodes if inst.vertex_conflicts and inst.penalty > 0 else 0
     n_pairs_vertex = len(pairs) if n_c else 0
     # swap collisions: S >= x_k(u->v) + x_p(v->u) - 1 for opposite moves at the same t
     move = np.flatnonzero(arc_kind == MOVE)
-    key = {(int(arc_time[a]), int(arc_tail[a]), int(arc_head[a])): int(a) for a in move}
-    opposite = [(a, key[(t, v, u)]) for (t, u, v), a in key.items()
-                if u < v and (t, v, u) in key] if inst.swap_conflicts and inst.penalty > 0 else []
+    opposite = np.zeros((0, 2), dtype=np.int64)
+    if inst.swap_conflicts and inst.penalty > 0 and pairs and len(move):
+        key = (arc_time[move] * n_cells + arc_tail[move]) * n_cells + arc_head[move]
+        rev = (arc_time[move] * n_cells + arc_head[move]) * n_cells + arc_tail[move]
+        order = np.argsort(key)
+        pos = np.minimum(np.searchsorted(key[order], rev), len(order) - 1)
+        hit = (key[order][pos] == rev) & (arc_tail[move] < arc_head[move])
+        opposite = np.stack([move[hit], move[order[pos[hit]]]], axis=1)
     n_edges = len(opposite)
     n_s = len(pairs) * n_edges
     n_pairs_swap = len(pairs) if n_s else 0
     n_cols = n_bin + n_c + n_s
 
-    def pad(m: sparse.spmatrix) -> sparse.csr_matrix:
-        m = m.tocoo()
-        return sparse.csr_matrix((m.data, (m.row, m.col)), shape=(m.shape[0], n_cols))
+    class Rows:
+        """A family of constraint rows, gathered block by block as CSR (small index types),
+        stacked once."""
 
-    eq = sparse.vstack([pad(b) for b in eq_blocks]).tocsr()
-    b_eq = np.concatenate(eq_rhs)
+        def __init__(self) -> None:
+            self.blocks: list[sparse.csr_matrix] = []
+            self.rhs: list[np.ndarray] = []
+
+        def add(self, r: np.ndarray, c: np.ndarray, v: np.ndarray, rhs: np.ndarray) -> None:
+            self.blocks.append(sparse.csr_matrix((v, (r, c)), shape=(len(rhs), n_cols)))
+            self.rhs.append(np.asarray(rhs, dtype=np.float64))
+            tick(len(v))
+
+        def matrix(self) -> tuple[sparse.csr_matrix, np.ndarray]:
+            if not self.rhs:
+                return sparse.csr_matrix((0, n_cols)), np.zeros(0)
+            m = sparse.vstack(self.blocks, format="csr")
+            self.blocks = []
+            return m, np.concatenate(self.rhs)
+
+    eq, ub = Rows(), Rows()
+    for k in range(K):  # (7)-(8)
+        eq.add(flow.row, column(k, flow.col), flow.data, np.zeros(n_nodes))
+    # (2) a used robot leaves once; (3) and returns once; (4)-(5) hold by construction:
+    # no arc enters platform 0 or leaves platform n+1
+    depart = np.flatnonzero(arc_kind == DEPART)
+    ret = np.flatnonzero(arc_kind == RETURN)
+    for k in range(K):
+        eq.add(np.repeat([0, 1], [len(depart) + 1, len(ret) + 1]),
+               np.concatenate([k * n_arcs + depart, [used_col[k]], k * n_arcs + ret,
+                               [used_col[k]]]),
+               np.concatenate([np.ones(len(depart)), [-1.0], np.ones(len(ret)), [-1.0]]),
+               np.zeros(2))
+    # (6) every task served exactly once
+    eq.add(np.tile(y_task, K), np.concatenate([K * n_arcs + k * n_y + np.arange(n_y)
+                                               for k in range(K)]),
+           np.ones(K * n_y), np.ones(inst.n_tasks))
+    if s == 0:  # (9) a service needs the robot there: y <= arrivals at (j, t)
+        arrive = sparse.csr_matrix((np.ones(has_head.sum()), (head_node[has_head],
+                                    np.flatnonzero(has_head))), shape=(n_nodes, n_arcs))
+        pick = sparse.csr_matrix((np.ones(n_y), (np.arange(n_y), y_start)), shape=(n_y, n_nodes))
+        link = (pick @ arrive).tocoo()
+        for k in range(K):
+            ub.add(np.concatenate([link.row, np.arange(n_y)]),
+                   np.concatenate([k * n_arcs + link.col, K * n_arcs + k * n_y + np.arange(n_y)]),
+                   np.concatenate([-link.data, np.ones(n_y)]), np.zeros(n_y))
 
     if n_c:
-        occ_coo = occ.tocoo()
-        blocks = []
+        ones_occ = np.ones(len(occ_r))
         for q, (k, p) in enumerate(pairs):
-            for r in (k, p):
-                cols = np.where(occ_coo.col < n_arcs, r * n_arcs + occ_coo.col,
-                                K * n_arcs + r * n_y + (occ_coo.col - n_arcs))
-                blocks.append(sparse.coo_matrix((occ_coo.data, (q * n_nodes + occ_coo.row, cols)),
-                                                shape=(n_c, n_cols)))
-            blocks.append(sparse.coo_matrix(
-                (-np.ones(n_nodes), (q * n_nodes + np.arange(n_nodes),
-                                     n_bin + q * n_nodes + np.arange(n_nodes))),
-                shape=(n_c, n_cols)))
-        ub_blocks.append(sum(blocks[1:], blocks[0]))
-        ub_rhs.append(np.ones(n_c))
+            ub.add(np.concatenate([occ_r, occ_r, np.arange(n_nodes)]),
+                   np.concatenate([column(k, occ_c), column(p, occ_c),
+                                   n_bin + q * n_nodes + np.arange(n_nodes)]),
+                   np.concatenate([ones_occ, ones_occ, -np.ones(n_nodes)]), np.ones(n_nodes))
     if n_s:
-        fa = np.array([a for a, _ in opposite])
-        ba = np.array([b for _, b in opposite])
+        fa, ba = opposite[:, 0], opposite[:, 1]
         e = np.arange(n_edges)
-        r_l, c_l, v_l = [], [], []
         for q, (k, p) in enumerate(pairs):
             scol = n_bin + n_c + q * n_edges + e
-            for half, (x1, x2) in enumerate(((fa, ba), (ba, fa))):
-                row = (2 * q + half) * n_edges + e
-                r_l += [row, row, row]
-                c_l += [k * n_arcs + x1, p * n_arcs + x2, scol]
-                v_l += [np.ones(n_edges), np.ones(n_edges), -np.ones(n_edges)]
-        ub_blocks.append(sparse.coo_matrix((np.concatenate(v_l), (np.concatenate(r_l),
-                                            np.concatenate(c_l))), shape=(2 * len(pairs) * n_edges,
-                                                                           n_cols)))
-        ub_rhs.append(np.ones(2 * len(pairs) * n_edges))
+            for x1, x2 in ((fa, ba), (ba, fa)):
+                ub.add(np.concatenate([e, e, e]),
+                       np.concatenate([k * n_arcs + x1, p * n_arcs + x2, scol]),
+                       np.concatenate([np.ones(n_edges), np.ones(n_edges), -np.ones(n_edges)]),
+                       np.ones(n_edges))
 
     lower = np.zeros(n_cols)
     upper = np.ones(n_cols)
     if opts.symmetry and K > 1:
         # robot k+1 used only if robot k is
-        ub_blocks.append(sparse.coo_matrix(
-            (np.concatenate([np.ones(K - 1), -np.ones(K - 1)]),
-             (np.tile(np.arange(K - 1), 2), np.concatenate([used_col[1:], used_col[:-1]]))),
-            shape=(K - 1, n_cols)))
-        ub_rhs.append(np.zeros(K - 1))
+        ub.add(np.tile(np.arange(K - 1), 2), np.concatenate([used_col[1:], used_col[:-1]]),
+               np.concatenate([np.ones(K - 1), -np.ones(K - 1)]), np.zeros(K - 1))
         # task i is served by a robot numbered at most i
         for k in range(1, K):
             late = np.flatnonzero(y_task < k)
@@ -377,9 +542,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         if opts.symmetry:
             lower[used_col[:lb]] = 1.0
         else:
-            ub_blocks.append(sparse.coo_matrix((-np.ones(K), (np.zeros(K, dtype=np.int64),
-                                                              used_col)), shape=(1, n_cols)))
-            ub_rhs.append(np.array([-float(lb)]))
+            ub.add(np.zeros(K), used_col, -np.ones(K), np.array([-float(lb)]))
 
     # (1) fixed cost per robot used, distance cost per move, penalty (18) per collision
     c = np.zeros(n_cols)
@@ -391,26 +554,23 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     nz = np.flatnonzero(c)
     for sign, rhs in ((1.0, cutoff), (-1.0, floor)):
         if rhs is not None:
-            ub_blocks.append(sparse.coo_matrix(
-                (sign * c[nz], (np.zeros(len(nz), dtype=np.int64), nz)), shape=(1, n_cols)))
-            ub_rhs.append(np.array([sign * rhs]))
+            ub.add(np.zeros(len(nz)), nz, sign * c[nz], np.array([sign * rhs]))
 
-    ub = (sparse.vstack([pad(b) for b in ub_blocks]).tocsr() if ub_blocks
-          else sparse.csr_matrix((0, n_cols)))
-    b_ub = np.concatenate(ub_rhs) if ub_rhs else np.zeros(0)
+    a_eq, b_eq = eq.matrix()
+    tick(0)
+    a_ub, b_ub = ub.matrix()
     integer = np.zeros(n_cols, dtype=bool)
     integer[:n_bin] = True
     model = TimeExpandedModel(
         instance=inst, robots=K, horizon=horizon, options=opts, node_cell=node_c,
         node_time=node_t, arc_tail=arc_tail, arc_head=arc_head, arc_time=arc_time,
-        arc_kind=arc_kind, y_task=y_task, y_time=y_time, c=c, a_eq=eq, b_eq=b_eq, a_ub=ub,
+        arc_kind=arc_kind, y_task=y_task, y_time=y_time, c=c, a_eq=a_eq, b_eq=b_eq, a_ub=a_ub,
         b_ub=b_ub, upper=upper, lower=lower, integer=integer, n_pairs_vertex=n_pairs_vertex,
-        n_pairs_swap=n_pairs_swap,
-        swap_arcs=np.array(opposite, dtype=np.int64).reshape(-1, 2))
+        n_pairs_swap=n_pairs_swap, swap_arcs=opposite.astype(np.int64).reshape(-1, 2))
     model.build_seconds = time.perf_counter() - t0
-    model.stats = {"variables": n_cols, "binaries": n_bin, "constraints": eq.shape[0] + ub.shape[0],
-                   "nonzeros": model.nonzeros, "nodes_per_robot": n_nodes,
-                   "arcs_per_robot": n_arcs, "robots": K}
+    model.stats = {"variables": n_cols, "binaries": n_bin,
+                   "constraints": a_eq.shape[0] + a_ub.shape[0], "nonzeros": model.nonzeros,
+                   "nodes_per_robot": n_nodes, "arcs_per_robot": n_arcs, "robots": K}
     return model
 
 

@@ -1,151 +1,357 @@
 """Solve the time-expanded MILP with HiGHS, through cvxpy (the default) or through highspy
 directly (the path that takes a MIP start). Both give a solver-neutral ``Solution``.
 
-Status, whatever the modelling layer says: proven optimal -> ``optimal``; a limit with an
-incumbent -> ``feasible`` with HiGHS' dual bound; a limit with no incumbent -> ``no_solution``
-(cvxpy reports ``user_limit`` and may hand back zeros then); proven infeasible -> ``infeasible``.
+Status, whatever the modelling layer says: proven optimal -> ``optimal``, with ``proof`` the
+argument ("solver": HiGHS closed its gap or proved nothing beats the incumbent; "routing
+bound": the plan costs the routing relaxation's optimum, known before HiGHS starts); a limit
+with an incumbent -> ``feasible`` with the best proven bound; a limit with no incumbent ->
+``no_solution`` (cvxpy reports ``user_limit`` and may hand back zeros then); proven infeasible
+-> ``infeasible``. Every plan returned is validated and priced by the validator.
+
+Limits: the size of the model is counted before it is built (:func:`milp.model.estimate`); a
+model over ``max_memory`` is refused with an :class:`~mrta.errors.MrtaError`, one that cannot be
+built and started within the time left is not built (the incumbent is returned, with a
+message). The time limit covers everything, HiGHS' presolve (which overruns its own limit)
+included.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import sys
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
+from scipy import sparse
 
-from milp.model import DEPART, RETURN, Options, TimeExpandedModel, build, robots_upper_bound
+from milp.model import (
+    DEPART,
+    RETURN,
+    ModelSize,
+    Options,
+    OutOfTime,
+    TimeExpandedModel,
+    build,
+    estimate,
+    robots_upper_bound,
+)
 from mrta.collisions import positions
 from mrta.errors import MrtaError
 from mrta.instance import Instance
 from mrta.planner import planned_solution
+from mrta.progress import OnProgress, Progress
 from mrta.routes import nearest_neighbour_routes
-from mrta.routing_bound import MAX_TASKS, routing_optimum
+from mrta.routing_bound import MAX_TASKS, routing_optimum, simple_bound
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify, validate
 
 DEFAULT_TIME_LIMIT = 60.0
+MEMORY_SHARE = 0.5  # of the machine's physical memory: the default ``max_memory``
+HEADROOM_S = 0.25  # kept back from HiGHS for extracting and checking its answer
 
 
-def solve(instance: Instance, *, time_limit: float | None = DEFAULT_TIME_LIMIT,
-          mip_rel_gap: float = 1e-6, threads: int | None = None,
-          warm_start: Solution | None = None, log: bool = False, seed: int | None = None,
-          robots: int | None = None, options: Options | None = None,
-          backend: str | None = None) -> Solution:
-    """Build and solve the MILP of ``instance``.
+def default_max_memory() -> float:
+    """GB the model may take by default: ``MEMORY_SHARE`` of this machine's physical memory."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):  # not a POSIX system: assume 8 GB
+        total = 8 * 2**30
+    return MEMORY_SHARE * total / 2**30
+
+
+def solve(instance: Instance, *, seed: int | None = None,
+          time_limit: float | None = DEFAULT_TIME_LIMIT, on_progress: OnProgress | None = None,
+          gap: float = 1e-6, threads: int | None = None, warm_start: Solution | None = None,
+          log: bool = False, robots: int | None = None, backend: str | None = None,
+          max_memory: float | None = None, options: Options | None = None,
+          prune: bool | None = None, symmetry: bool | None = None,
+          robot_lower_bound: bool | None = None, robot_upper_bound: bool | None = None,
+          cutoff: bool | None = None, routing_bound: bool | None = None) -> Solution:
+    """Build and solve the MILP of ``instance``; the best validated plan and a proven bound.
 
     Parameters
     ----------
     time_limit
-        seconds for HiGHS (None: no limit); model building and compiling come on top.
-    mip_rel_gap
+        wall-clock seconds for everything: incumbents, building, compiling and HiGHS (None: no
+        limit). A model that cannot be built and passed to HiGHS in the time left is not
+        built: the incumbent is returned, ``feasible``, with a bound and ``stats["message"]``.
+    on_progress
+        called with a :class:`mrta.progress.Progress` at each new best validated plan.
+    gap
         HiGHS' relative gap at which a solution counts as optimal.
     warm_start
         a feasible solution (e.g. a GA's) given to HiGHS as a MIP start; it also bounds the
         number of robot copies in the model. Uses the highspy back end.
     robots
-        robot copies in the model (default: the instance's count, or fewer when a warm start
+        robot copies in the model (default: the instance's count, or fewer when an incumbent
         proves no optimum uses more).
     backend
         ``"cvxpy"`` (default without a warm start) or ``"highspy"``.
+    max_memory
+        GB the model may take to build and pass to HiGHS (default: half the machine's memory,
+        :func:`default_max_memory`). A larger model is refused before it is built, with an
+        :class:`~mrta.errors.MrtaError` naming the estimate (:func:`milp.model.estimate`).
+    options, prune, symmetry, robot_lower_bound, robot_upper_bound, cutoff, routing_bound
+        the model's switches (:class:`milp.Options`); a keyword given (not None) overrides
+        ``options``. All off is the paper's bare model.
     seed
         ignored: the MILP is deterministic (accepted so every method is called alike).
     """
     del seed
     t0 = time.perf_counter()
-    opts = options or Options()
-    incumbent, floor = None, None
-    if opts.robot_upper_bound or opts.cutoff:
-        incumbent = routing_incumbent(instance)
-    if opts.routing_bound and instance.n_tasks <= MAX_TASKS:
-        try:
-            relaxed = routing_optimum(instance)
-        except ValueError:  # no tours within battery and fleet: HiGHS will prove infeasibility
-            relaxed = None
-        if relaxed is not None:
-            floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs
-            candidate = planned_solution(instance, relaxed.routes, "incumbent")
-            if incumbent is None or float(candidate.objective or 0) < float(
-                    incumbent.objective or 0):
-                incumbent = candidate
-    if warm_start is not None:
-        report = validate(instance, warm_start)
-        if not report.feasible:
-            raise MrtaError("the warm start is not a feasible solution of this instance: "
-                            + "; ".join(str(v) for v in report.violations[:3]))
-        warm_start.objective = report.cost
-        if incumbent is None or report.cost < float(incumbent.objective or 0):
-            incumbent = warm_start
-    cost = None if incumbent is None else float(incumbent.objective or 0)
-    if robots is None and incumbent is not None and cost is not None and opts.robot_upper_bound:
-        robots = max(robots_upper_bound(instance, cost), incumbent.robots_used or 1)
+    inst = instance
+    opts = dataclasses.replace(options or Options(), **{k: v for k, v in {
+        "prune": prune, "symmetry": symmetry, "robot_lower_bound": robot_lower_bound,
+        "robot_upper_bound": robot_upper_bound, "cutoff": cutoff,
+        "routing_bound": routing_bound}.items() if v is not None})
+    if not 0 <= gap < 1:
+        raise MrtaError(f"the MILP's gap must be in [0, 1), got {gap!r}")
+    if time_limit is not None and not time_limit >= 0:
+        raise MrtaError(f"the time limit must be a number of seconds >= 0, got {time_limit!r}")
     backend = backend or ("highspy" if warm_start is not None else "cvxpy")
     if backend not in ("cvxpy", "highspy"):
         raise MrtaError(f"unknown MILP back end {backend!r}: use cvxpy or highspy")
     if backend == "cvxpy" and warm_start is not None:
         raise MrtaError("cvxpy does not pass a MIP start to HiGHS: use backend='highspy'")
+    limit_gb = default_max_memory() if max_memory is None else float(max_memory)
+    if not limit_gb > 0:
+        raise MrtaError(f"max_memory must be a positive number of GB, got {max_memory!r}")
+    deadline = None if time_limit is None else t0 + float(time_limit)
+    run = _Run(inst, t0, on_progress, gap)
+    run.stats.update(backend=backend, max_memory_gb=round(limit_gb, 2))
+    if warm_start is not None:
+        report = validate(inst, warm_start)
+        if not report.feasible:
+            raise MrtaError("the warm start is not a feasible solution of this instance: "
+                            + "; ".join(str(v) for v in report.violations[:3]))
+    # Before any incumbent is sought: the smallest model the switches can lead to. Nothing
+    # later makes it smaller, so a model too large for memory is refused at once.
+    fewest = robots if robots is not None else (
+        inst.robots_lower_bound() if opts.robot_upper_bound else inst.robots)
+    _refuse_if_too_large(estimate(inst, robots=fewest, options=opts), backend, limit_gb)
+
+    if opts.robot_upper_bound or opts.cutoff:
+        run.offer(routing_incumbent(inst))
+    floor = None
+    if opts.routing_bound and inst.n_tasks <= MAX_TASKS:
+        try:
+            relaxed = routing_optimum(inst)
+        except ValueError:  # no tours within battery and fleet: HiGHS will prove infeasibility
+            relaxed = None
+        if relaxed is not None:
+            floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs
+            run.offer(planned_solution(inst, relaxed.routes, "milp"))
+    if warm_start is not None:
+        run.offer(certify(inst, dataclasses.replace(warm_start, objective=None)))
+    run.stats["routing_bound"] = floor
+    run.stats["incumbent"] = run.cost
+    if floor is not None and run.cost is not None and run.cost <= floor + _tol(floor):
+        run.stats["message"] = ("the incumbent meets the routing relaxation's optimum: "
+                                "optimal before HiGHS starts")
+        return run.result(floor, solver_bound=None, floor=floor)
+    if run.out_of_time(deadline):
+        return run.give_up("the time limit ran out while looking for an incumbent", floor)
+
+    cost = run.cost
+    if robots is None and run.best is not None and cost is not None and opts.robot_upper_bound:
+        robots = max(robots_upper_bound(inst, cost), run.best.robots_used or 1)
     # cvxpy cannot hand HiGHS a MIP start, so there HiGHS is asked for a solution strictly
     # better than the incumbent (by its relative gap): "infeasible" then proves the incumbent
     # optimal. highspy gets the incumbent as its start and a cutoff just above it.
     strict = backend == "cvxpy"
-    cutoff = None
+    cut = None
     if cost is not None and opts.cutoff:
-        cutoff = cost * (1 - mip_rel_gap) if strict else cost + 1e-6 * max(1.0, abs(cost))
-    model = build(instance, robots=robots, options=opts, cutoff=cutoff, floor=floor)
+        cut = cost * (1 - gap) if strict else cost + 1e-6 * max(1.0, abs(cost))
+    size = estimate(inst, robots=robots, options=opts, cutoff=cut is not None,
+                    floor=floor is not None)
+    run.stats["estimate"] = {"columns": size.columns, "nonzeros": size.nonzeros,
+                             "robots": size.robots,
+                             "memory_gb": round(size.memory_bytes(backend) / 2**30, 3),
+                             "seconds": round(size.prepare_seconds(backend)
+                                              + size.overrun_seconds(backend), 2)}
+    _refuse_if_too_large(size, backend, limit_gb)
+    left = None if deadline is None else deadline - time.perf_counter()
+    need = size.prepare_seconds(backend) + size.overrun_seconds(backend) + HEADROOM_S
+    if left is not None and need > left:
+        return run.give_up(f"the model ({size.columns:,} columns, {size.nonzeros:,} nonzeros) "
+                           f"would take about {need:.0f} s to build and start in HiGHS, more "
+                           f"than the {max(left, 0):.1f} s left of the time limit; HiGHS was "
+                           "not run (a longer --time-limit, or --method exact)", floor)
+    try:
+        with _build_bar(size) as bar:
+            model = build(inst, robots=robots, options=opts, cutoff=cut, floor=floor,
+                          deadline=deadline, progress=bar)
+    except OutOfTime:
+        return run.give_up("the time limit ran out while building the model; HiGHS was not "
+                           "run (a longer --time-limit, or --method exact)", floor)
     start = None
-    if backend == "highspy" and incumbent is not None:
-        start = start_vector(model, incumbent)
-    raw = solve_model(model, backend=backend, time_limit=time_limit, mip_rel_gap=mip_rel_gap,
+    if backend == "highspy" and run.best is not None:
+        start = start_vector(model, run.best)
+    # HiGHS' presolve runs past its limit: stop its clock that much before the deadline
+    highs_deadline = None if deadline is None else deadline - size.overrun_seconds(backend)
+    raw = solve_model(model, backend=backend, deadline=highs_deadline, gap=gap,
                       threads=threads, log=log, start=start)
-    stats = {"backend": backend, "build_s": round(model.build_seconds, 4), **model.stats,
-             **{k: v for k, v in raw.items() if k not in ("x", "status", "bound")}}
-    status, x, bound = raw["status"], raw["x"], raw["bound"]
-    stats["incumbent"] = cost
-    stats["routing_bound"] = None if floor is None else floor
-    common: dict[str, Any] = dict(instance=instance.name, method="milp", seed=None,
-                                  runtime_s=time.perf_counter() - t0, stats=stats)
-    if status == Status.ERROR or (incumbent is None and not status.has_solution):
-        return Solution(status=status, bound=bound, **common)
-    if strict and cutoff is not None:
-        # nothing costs less than the cutoff outside the model's feasible region
-        bound = cutoff if status == Status.INFEASIBLE else min(
-            cutoff, bound if bound is not None else -np.inf)
-        if not np.isfinite(bound):
-            bound = None
-    if status.has_solution:
-        sol = certify(instance, Solution(status=status, routes=extract(model, x), **common))
-        claimed = float(model.c @ x)
-        if abs(claimed - float(sol.objective or 0)) > 1e-6 * max(1.0, abs(claimed)):
-            raise RuntimeError(f"milp: the model's objective {claimed:g} differs from the "
-                               f"validated cost {sol.objective:g}")
-    else:  # HiGHS found nothing better in time, or proved nothing better exists
-        assert incumbent is not None
-        stats["from_incumbent"] = True
-        sol = certify(instance, Solution(status=Status.FEASIBLE, routes=list(incumbent.routes),
-                                         **common))
-    if floor is not None:
-        bound = floor if bound is None else max(bound, floor)
-    if bound is not None and sol.objective is not None:
-        bound = min(bound, sol.objective)
-        if sol.objective - bound <= mip_rel_gap * max(1.0, abs(sol.objective)) + 1e-9:
-            sol.status = Status.OPTIMAL  # HiGHS' bound (or its proof of no better) meets it
-    sol.bound = bound
-    return sol
+    run.stats.update({"build_s": round(model.build_seconds, 4), **model.stats,
+                      **{k: v for k, v in raw.items() if k not in ("x", "status", "bound")}})
+    status, x, dual = raw["status"], raw["x"], raw["bound"]
+    if raw.get("out_of_time"):
+        return run.give_up("the time limit ran out while passing the model to HiGHS", floor)
+    if status.has_solution and x is not None:
+        found = certify(inst, Solution(inst.name, "milp", Status.FEASIBLE,
+                                       routes=extract(model, x)))
+        claimed, checked = float(model.c @ x), float(found.objective or 0)
+        if claimed < checked - _tol(checked):
+            raise RuntimeError(f"milp: the model's objective {claimed:g} is below the "
+                               f"validated cost {checked:g} of the same plan")
+        if claimed > checked + _tol(checked):
+            # a time-limited incumbent with collision indicators left at 1 that no collision
+            # needs: the plan is worth its validated cost, HiGHS' bound still holds
+            run.stats["model_objective"] = claimed
+        run.offer(found)
+    if status == Status.INFEASIBLE:
+        if cut is None:
+            if run.best is not None:
+                raise RuntimeError("milp: HiGHS proved the model infeasible, but a validated "
+                                   "plan exists: the model misses a feasible plan")
+            return run.infeasible()
+        dual = cut  # nothing in the model at or below the cutoff
+    elif dual is not None and cut is not None:
+        dual = min(dual, cut)  # nothing outside the model's region costs less than the cutoff
+    if status == Status.ERROR:
+        why = raw.get("message") or raw.get("solver_status")
+        run.stats["message"] = (f"HiGHS stopped with an error ({why})"
+                                + ("; the incumbent is returned" if run.best is not None else ""))
+    return run.result(None, solver_bound=dual, floor=floor,
+                      error=status == Status.ERROR and run.best is None)
+
+
+def _constant(sol: Solution) -> Callable[[], Solution]:
+    """``Progress.plan`` for a plan already validated."""
+    return lambda: sol
+
+
+def _tol(x: float | None) -> float:
+    return 1e-6 * max(1.0, abs(x or 0.0))
+
+
+def _refuse_if_too_large(size: ModelSize, backend: str, limit_gb: float) -> None:
+    need = size.memory_bytes(backend) / 2**30
+    if need > limit_gb:
+        other = "highspy" if backend == "cvxpy" else None
+        hint = ""
+        if other and size.memory_bytes(other) / 2**30 <= limit_gb:
+            hint = f"; backend {other} would take about {size.memory_bytes(other) / 2**30:.1f} GB"
+        raise MrtaError(f"the MILP is too large: {size.describe(backend)}, more than "
+                        f"max_memory = {limit_gb:.1f} GB{hint}. Try --method exact (or hga), "
+                        "fewer robots or a shorter battery")
+
+
+@contextlib.contextmanager
+def _build_bar(size: ModelSize) -> Iterator[Callable[[float], None]]:
+    """A progress bar on stderr for builds that take more than a second (not when piped)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=f"milp: building {size.columns:,} columns", unit="‰",
+               delay=1.0, leave=False, file=sys.stderr, disable=None)
+
+    def update(share: float) -> None:
+        bar.update(int(1000 * share) - bar.n)
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
+class _Run:
+    """The best validated plan so far and what is said about it; builds the result."""
+
+    def __init__(self, inst: Instance, t0: float, on_progress: OnProgress | None, gap: float):
+        self.inst, self.t0, self.on_progress, self.gap = inst, t0, on_progress, gap
+        self.best: Solution | None = None
+        self.stats: dict[str, Any] = {}
+        self.found = 0
+
+    @property
+    def cost(self) -> float | None:
+        return None if self.best is None else float(self.best.objective or 0)
+
+    def offer(self, sol: Solution | None) -> None:
+        """Keep ``sol`` (validated) if it beats the best so far, and tell ``on_progress``."""
+        if sol is None or (self.best is not None and float(sol.objective or 0)
+                           >= float(self.best.objective or 0) - 1e-9):
+            return
+        sol.method, sol.status, sol.seed = "milp", Status.FEASIBLE, None
+        self.best = sol
+        self.found += 1
+        if self.on_progress is not None:
+            self.on_progress(Progress(step=self.found, best=float(sol.objective or 0),
+                                      robots=sol.robots_used, collisions=sol.collisions,
+                                      plan=_constant(sol)))
+
+    @staticmethod
+    def out_of_time(deadline: float | None) -> bool:
+        return deadline is not None and time.perf_counter() >= deadline
+
+    def give_up(self, message: str, floor: float | None) -> Solution:
+        """HiGHS does not run: the incumbent (if any) with the bounds known without it."""
+        self.stats["message"] = message
+        return self.result(None, solver_bound=None, floor=floor)
+
+    def infeasible(self) -> Solution:
+        return Solution(self.inst.name, "milp", Status.INFEASIBLE,
+                        runtime_s=time.perf_counter() - self.t0, stats=self.stats)
+
+    def result(self, proven: float | None, *, solver_bound: float | None,
+               floor: float | None, error: bool = False) -> Solution:
+        """The best plan with the best bound: the solver's, the routing relaxation's, or the
+        simple count (:func:`mrta.routing_bound.simple_bound`); ``optimal`` when it meets the
+        plan's cost within the gap, with the argument that proves it."""
+        bounds = [b for b in (proven, solver_bound, floor, simple_bound(self.inst))
+                  if b is not None and np.isfinite(b)]
+        bound = max(bounds)
+        runtime = time.perf_counter() - self.t0
+        if self.best is None:
+            status = Status.ERROR if error else Status.NO_SOLUTION
+            return Solution(self.inst.name, "milp", status, bound=bound, runtime_s=runtime,
+                            stats=self.stats)
+        sol, cost = self.best, float(self.best.objective or 0)
+        bound = min(bound, cost)
+        sol.bound, sol.runtime_s, sol.stats = bound, runtime, self.stats
+        if cost - bound <= self.gap * max(1.0, abs(cost)) + 1e-9:
+            sol.status = Status.OPTIMAL
+            by_floor = floor is not None and cost <= floor + _tol(floor)
+            sol.proof = "routing bound" if by_floor else "solver"
+        return sol
 
 
 def solve_model(model: TimeExpandedModel, *, backend: str = "cvxpy",
-                time_limit: float | None = None, mip_rel_gap: float = 1e-6,
-                threads: int | None = None, log: bool = False,
+                time_limit: float | None = None, deadline: float | None = None,
+                gap: float = 1e-6, threads: int | None = None, log: bool = False,
                 start: np.ndarray | None = None) -> dict[str, Any]:
-    """Solve a built model; returns status, x (or None), HiGHS' bound and timing figures."""
+    """Solve a built model; returns status, x (or None), HiGHS' bound and timing figures.
+
+    HiGHS gets at most ``time_limit`` seconds, and stops by ``deadline`` (a
+    ``time.perf_counter()`` instant) whatever its limit: the time of passing the model to it
+    (cvxpy's compile, highspy's copy) counts. ``out_of_time`` is set when that alone used it up.
+    """
     with quiet(not log):
         if backend == "cvxpy":
-            return _solve_cvxpy(model, time_limit, mip_rel_gap, threads, log)
-        return _solve_highspy(model, time_limit, mip_rel_gap, threads, log, start)
+            return _solve_cvxpy(model, time_limit, deadline, gap, threads, log)
+        return _solve_highspy(model, time_limit, deadline, gap, threads, log, start)
+
+
+def _highs_limit(time_limit: float | None, deadline: float | None) -> float | None:
+    """HiGHS' own time limit: the smaller of the limit and what is left before the deadline."""
+    limits = [] if time_limit is None else [float(time_limit)]
+    if deadline is not None:
+        limits.append(deadline - time.perf_counter() - HEADROOM_S)
+    return min(limits) if limits else None
 
 
 @contextlib.contextmanager
@@ -174,50 +380,54 @@ def routing_incumbent(instance: Instance) -> Solution | None:
     return planned_solution(instance, routes, "incumbent")
 
 
-def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, gap: float,
-                 threads: int | None, log: bool) -> dict[str, Any]:
+def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: float | None,
+                 gap: float, threads: int | None, log: bool) -> dict[str, Any]:
     import cvxpy as cp
 
     t0 = time.perf_counter()
-    ib = np.flatnonzero(model.integer)
-    ic = np.flatnonzero(~model.integer)
-    zb = cp.Variable(len(ib), boolean=True)
-    zc = cp.Variable(len(ic))
-    a_eq, a_ub = model.a_eq.tocsc(), model.a_ub.tocsc()
-    cons = [a_eq[:, ib] @ zb + a_eq[:, ic] @ zc == model.b_eq, zc >= 0, zc <= 1]
-    if a_ub.shape[0]:
-        cons.append(a_ub[:, ib] @ zb + a_ub[:, ic] @ zc <= model.b_ub)
-    fixed0 = np.flatnonzero(model.upper[ib] == 0)
-    fixed1 = np.flatnonzero(model.lower[ib] == 1)
-    if fixed0.size:
-        cons.append(zb[fixed0] == 0)
-    if fixed1.size:
-        cons.append(zb[fixed1] == 1)
-    prob = cp.Problem(cp.Minimize(model.c[ib] @ zb + model.c[ic] @ zc), cons)
-    opts: dict[str, Any] = {"mip_rel_gap": gap}
-    if time_limit is not None:
-        opts["time_limit"] = float(time_limit)
-    if threads is not None:
-        opts["threads"] = int(threads)
+    n_bin, n = model.n_binary, model.n_columns
+    # the binaries come first in the column vector; bounds (symmetry fixes some to 0 or 1, the
+    # collision indicators lie in [0, 1]) are column bounds, not rows
+    zb = cp.Variable(n_bin, boolean=True, bounds=[model.lower[:n_bin], model.upper[:n_bin]])
+    zc = cp.Variable(n - n_bin, bounds=[model.lower[n_bin:], model.upper[n_bin:]]) \
+        if n > n_bin else None
+    z = cp.hstack([zb, zc]) if zc is not None else zb
+    cons = [model.a_eq @ z == model.b_eq]
+    if model.a_ub.shape[0]:
+        cons.append(model.a_ub @ z <= model.b_ub)
+    prob = cp.Problem(cp.Minimize(model.c @ z), cons)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": mapped below
-            prob.solve(solver=cp.HIGHS, verbose=log, **opts)
+            data, chain, inverse = prob.get_problem_data(cp.HIGHS, verbose=log)
+            compile_s = time.perf_counter() - t0
+            limit = _highs_limit(time_limit, deadline)
+            if limit is not None and limit <= 0:
+                return {"status": Status.NO_SOLUTION, "x": None, "bound": None,
+                        "out_of_time": True, "compile_s": round(compile_s, 4)}
+            opts: dict[str, Any] = {"mip_rel_gap": gap}
+            if limit is not None:
+                opts["time_limit"] = limit
+            if threads is not None:
+                opts["threads"] = int(threads)
+            t1 = time.perf_counter()
+            raw = chain.solve_via_data(prob, data, False, log, opts)
+            solve_s = time.perf_counter() - t1
+            del data
+            prob.unpack_results(raw, chain, inverse)
     except cp.error.SolverError as exc:
         return {"status": Status.ERROR, "x": None, "bound": None, "message": str(exc)}
-    total = time.perf_counter() - t0
-    stats = prob.solver_stats
-    info = stats.extra_stats
-    solve_s = float(stats.solve_time or 0.0)
+    info = prob.solver_stats.extra_stats
     has_primal = info is not None and int(getattr(info, "primal_solution_status", 0)) == 2
     status = _status(prob.status, has_primal, info)
     x = None
     if status.has_solution:
-        x = np.zeros(model.n_columns)
-        x[ib] = np.asarray(zb.value).ravel()
-        x[ic] = np.asarray(zc.value).ravel()
+        x = np.zeros(n)
+        x[:n_bin] = np.asarray(zb.value).ravel()
+        if zc is not None:
+            x[n_bin:] = np.asarray(zc.value).ravel()
     return {"status": status, "x": x, "bound": _bound(info, status, prob.value),
-            "compile_s": round(total - solve_s, 4), "solve_s": round(solve_s, 4),
+            "compile_s": round(compile_s, 4), "solve_s": round(solve_s, 4),
             "nodes": int(getattr(info, "mip_node_count", 0) or 0),
             "solver_status": str(prob.status)}
 
@@ -243,21 +453,20 @@ def _bound(info: Any, status: Status, value: float | None) -> float | None:
     return float(dual)
 
 
-def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, gap: float,
-                   threads: int | None, log: bool, start: np.ndarray | None) -> dict[str, Any]:
+def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline: float | None,
+                   gap: float, threads: int | None, log: bool,
+                   start: np.ndarray | None) -> dict[str, Any]:
     import highspy
 
     t0 = time.perf_counter()
     h = highspy.Highs()
     h.setOptionValue("output_flag", bool(log))
     h.setOptionValue("mip_rel_gap", gap)
-    if time_limit is not None:
-        h.setOptionValue("time_limit", float(time_limit))
     if threads is not None:
         h.setOptionValue("threads", int(threads))
     lp = highspy.HighsLp()
     n = model.n_columns
-    a = __import__("scipy").sparse.vstack([model.a_eq, model.a_ub]).tocsc()
+    a = sparse.vstack([model.a_eq, model.a_ub], format="csc")
     lp.num_col_, lp.num_row_ = n, a.shape[0]
     lp.col_cost_ = model.c
     lp.col_lower_, lp.col_upper_ = model.lower, model.upper
@@ -268,15 +477,21 @@ def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, gap: floa
     lp.a_matrix_.start_ = a.indptr
     lp.a_matrix_.index_ = a.indices
     lp.a_matrix_.value_ = a.data
-    lp.integrality_ = [highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
-                       for b in model.integer]
+    del a
     h.passModel(lp)
+    del lp
+    ints = np.flatnonzero(model.integer).astype(np.int32)
+    h.changeColsIntegrality(len(ints), ints, np.full(len(ints), 1, dtype=np.uint8))
     if start is not None:
-        sol = highspy.HighsSolution()
-        sol.col_value = list(start)
-        sol.value_valid = True
-        h.setSolution(sol)
+        idx = np.arange(n, dtype=np.int32)
+        h.setSolution(n, idx, np.asarray(start, dtype=np.float64))
     compile_s = time.perf_counter() - t0
+    limit = _highs_limit(time_limit, deadline)
+    if limit is not None and limit <= 0:
+        return {"status": Status.NO_SOLUTION, "x": None, "bound": None, "out_of_time": True,
+                "compile_s": round(compile_s, 4)}
+    if limit is not None:
+        h.setOptionValue("time_limit", limit)
     t1 = time.perf_counter()
     h.run()
     solve_s = time.perf_counter() - t1
@@ -290,7 +505,7 @@ def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, gap: floa
     elif ms in (highspy.HighsModelStatus.kTimeLimit, highspy.HighsModelStatus.kIterationLimit,
                 highspy.HighsModelStatus.kSolutionLimit, highspy.HighsModelStatus.kInterrupt):
         status = Status.FEASIBLE if has_primal else Status.NO_SOLUTION
-    else:
+    else:  # memory limit, error, unknown: no claim either way
         status = Status.ERROR
     x = np.asarray(h.getSolution().col_value) if status.has_solution else None
     bound = None
@@ -336,11 +551,16 @@ def extract(model: TimeExpandedModel, x: np.ndarray) -> list[Route]:
 
 def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False) -> np.ndarray:
     """A solution as a column vector of ``model`` (for a MIP start), robots ordered as the
-    symmetry breaking wants; ``ordered`` keeps route k as robot k (an assignment model)."""
+    symmetry breaking wants; ``ordered`` keeps route k as robot k (an assignment model).
+
+    Every plan the validator accepts is a vector of the model: waiting on the depot before
+    leaving is the departure arc of a later step (with waits), a route ``[depot]`` is an
+    unused robot."""
     inst = model.instance
     index = {c: i for i, c in enumerate(inst.tasks)}
-    routes = list(sol.routes) if ordered else sorted(
-        sol.routes, key=lambda r: min(index[c] for c in r.tasks) if r.tasks else 1e9)
+    routes = [r for r in sol.routes if len(r.path) > 1]
+    if not ordered:
+        routes.sort(key=lambda r: min(index[c] for c in r.tasks) if r.tasks else 1e9)
     if len(routes) > model.robots:
         raise MrtaError(f"the warm start uses {len(routes)} robots; the model has {model.robots}")
     arc_of = {(int(t), int(u), int(v)): int(a) for a, (t, u, v) in
@@ -353,6 +573,8 @@ def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False)
         path = r.path
         order = [index[c] for c in r.tasks]
         t = 0
+        while t + 1 < len(path) and path[t] == path[t + 1] == inst.depot:
+            t += 1  # waiting on the depot before leaving: the robot departs at a later step
         while t < len(path) - 1:
             if order and path[t] == inst.tasks[order[0]] and t + s < len(path) \
                     and all(c == path[t] for c in path[t : t + s + 1]) and (order[0], t) in y_of:
@@ -366,7 +588,7 @@ def start_vector(model: TimeExpandedModel, sol: Solution, ordered: bool = False)
             x[model.x_index(k, a)] = 1
             t += 1
     # collision variables from the paths
-    pos = positions([r.path for r in routes], inst.depot, model.horizon + 1)
+    pos = positions([r.path for r in routes], inst.depot)
     n_bin = model.n_binary
     n_nodes = len(model.node_cell)
     node_of = {(int(t), int(c)): i for i, (t, c) in enumerate(zip(model.node_time,

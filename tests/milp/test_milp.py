@@ -14,6 +14,7 @@ from conftest import INSTANCES
 import milp
 import mrta
 from milp import Options, build
+from mrta.generate import generate_instance
 from mrta.instance import instance_from_dict
 from mrta.solution import Status
 
@@ -47,12 +48,30 @@ SWITCHES = ["prune", "symmetry", "robot_lower_bound", "robot_upper_bound", "cuto
                                   "detour-4x4-wait", "swap-4x3", "open-3x3"])
 @pytest.mark.parametrize("switch", ["all off", *SWITCHES])
 def test_every_switch_leaves_the_optimum_unchanged(small, name, switch):
-    """Each strengthening alone on the bare model, and the bare model itself, prove the same
-    optimum as the exhaustive search."""
-    opts = BARE if switch == "all off" else dataclasses.replace(BARE, **{switch: True})
-    sol = milp.solve(small[name], time_limit=120, options=opts)
-    assert sol.status == Status.OPTIMAL
+    """Each strengthening alone on the bare model, and the bare model itself (every switch a
+    keyword of milp.solve, as the method's options are), prove the exhaustive optimum."""
+    switches = {s: s == switch for s in SWITCHES}
+    sol = milp.solve(small[name], time_limit=120, **switches)
+    assert sol.status == Status.OPTIMAL and sol.proof in ("solver", "routing bound")
     assert sol.objective == pytest.approx(optima()[name])
+
+
+def test_switch_keywords_override_options_and_gap_is_the_keyword(small, monkeypatch):
+    seen = []
+    real = milp.solver.build
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["options"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(milp.solver, "build", spy)
+    inst = small["corridor-3x3"]
+    milp.solve(inst, options=BARE, prune=True, gap=1e-4)
+    assert seen[-1] == dataclasses.replace(BARE, prune=True)
+    milp.solve(inst, symmetry=False, routing_bound=False)
+    assert seen[-1] == dataclasses.replace(Options(), symmetry=False, routing_bound=False)
+    with pytest.raises(TypeError):
+        milp.solve(inst, mip_rel_gap=1e-4)  # renamed: gap
 
 
 @pytest.mark.parametrize("name", ["detour-4x4", "mixed-5x5"])
@@ -146,3 +165,93 @@ def test_a_warm_start_with_a_swap_collision_is_accepted(small):
     sol = milp.solve(inst, warm_start=start, options=plain)
     assert sol.status == Status.OPTIMAL
     assert sol.objective == pytest.approx(milp.solve(inst, options=plain).objective)
+
+
+GATE = """
+name = "depot-gate"
+[grid]
+width = 5
+height = 3
+connectivity = 8
+rows = ["..@..", ".....", "..@.."]
+[depot]
+cell = [1, 2]
+[tasks]
+cells = [[0, 0], [2, 0], [1, 4]]
+service_time = 1
+[robots]
+count = 3
+battery = 12
+"""
+
+
+@pytest.mark.parametrize("switches", ["all on", "all off"])
+def test_a_task_reached_only_through_the_depot_gets_a_route_of_its_own(switches):
+    """The right-hand task's legs to the left-hand ones do not exist (the depot is not
+    passable mid-route): 2 robots, 6 + 4 moves, 140 (tests/test_routes.py has the hand count)."""
+    inst = instance_from_dict(tomllib.loads(GATE))
+    kwargs = {} if switches == "all on" else {s: False for s in SWITCHES}
+    sol = milp.solve(inst, **kwargs)
+    assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(140)
+    assert mrta.validate(inst, sol).feasible
+
+
+def assert_in_model(model: milp.TimeExpandedModel, x: np.ndarray, cost: float) -> None:
+    assert np.allclose(model.a_eq @ x, model.b_eq)
+    assert np.all(model.a_ub @ x <= model.b_ub + 1e-9)
+    assert np.all((model.lower <= x) & (x <= model.upper))
+    assert float(model.c @ x) == pytest.approx(cost)
+
+
+def test_a_plan_that_waits_on_the_depot_before_leaving_is_a_warm_start(small):
+    """detour-4x4-wait's optimum waits a step on the depot; a plan that waits two and lists an
+    unused robot ([depot]) passes the validator, so the model holds it too."""
+    inst = small["detour-4x4-wait"]
+    best = milp.solve(inst)
+    assert any(r.path[1] == inst.depot for r in best.routes)
+    sol = milp.solve(inst, warm_start=best, routing_bound=False)
+    assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(optima()[inst.name])
+    d = inst.depot
+    routes = [mrta.Route(r.tasks, (d, *r.path) if r.path[1] == d else r.path)
+              for r in best.routes]
+    waits_two = mrta.Solution(inst.name, "hand", Status.FEASIBLE,
+                              [*routes, mrta.Route((), (d,))])
+    report = mrta.validate(inst, waits_two)
+    assert report.feasible, [str(v) for v in report.violations]
+    model = build(inst, options=BARE)
+    assert_in_model(model, milp.start_vector(model, waits_two), report.cost)
+    assert milp.solve(inst, warm_start=waits_two).status == Status.OPTIMAL
+
+
+def with_waits(inst: mrta.Instance, plan: mrta.Solution) -> mrta.Solution:
+    """The plan with robot k waiting k + 1 steps on the depot first and one step mid-route."""
+    routes = []
+    for k, r in enumerate(plan.routes):
+        path = [inst.depot] * (k + 1) + list(r.path)
+        mid = len(path) // 2
+        if path[mid] not in (inst.depot, *r.tasks):
+            path.insert(mid, path[mid])
+        routes.append(mrta.Route(r.tasks, tuple(path)))
+    return mrta.Solution(inst.name, "hand", Status.FEASIBLE, routes)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_plan_the_validator_accepts_is_a_vector_of_the_model(seed):
+    """Plans of the hybrid GA, then the same with waits on the depot and mid-route (and so
+    other collisions), on generated instances with waits and swaps: each is a feasible point
+    of the model (bare and strengthened) that costs what the validator says."""
+    from heuristics import hga
+
+    inst = generate_instance(size=(5, 5), blocked_ratio=0.2, tasks=4, robots=3, battery=22,
+                             seed=seed, allow_wait=True, conflicts=("vertex", "swap"))
+    inst = dataclasses.replace(inst, penalty=1.5)
+    plan = hga.solve(inst, seed=seed)
+    for candidate in (plan, with_waits(inst, plan)):
+        report = mrta.validate(inst, candidate)
+        assert report.feasible, [str(v) for v in report.violations]
+        for opts in (BARE, Options()):
+            model = build(inst, options=opts)
+            assert_in_model(model, milp.start_vector(model, candidate), report.cost)
+    waited = with_waits(inst, plan)
+    assert any(r.path[1] == inst.depot for r in waited.routes)
+    assert mrta.validate(inst, waited).waits > mrta.validate(inst, plan).waits
