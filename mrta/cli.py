@@ -284,15 +284,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _load_extra_commands() -> None:
     if EXTRA_COMMANDS:
         return
-    import importlib.util
+    from mrta import commands, export
 
-    from mrta import commands
-
-    EXTRA_COMMANDS.extend(commands.REGISTER)
-    if importlib.util.find_spec("mrta.export") is not None:  # TODO(lead): until export lands
-        from mrta import export
-
-        EXTRA_COMMANDS.append(export.add_parser)
+    EXTRA_COMMANDS.extend([*commands.REGISTER, export.add_parser])
 
 
 if __name__ == "__main__":

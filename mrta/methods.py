@@ -142,7 +142,7 @@ class Method:
     name: str
     target: str  # "module:function"
     summary: str
-    deterministic: bool  # the same answer whatever the seed: run once per instance
+    deterministic: bool  # the seed does not change the answer: run once per instance
     options: tuple[Option, ...] = ()
     default_time_limit: float | None = None  # seconds when the caller gives none
     progress: bool = False  # accepts on_progress(mrta.progress.Progress)
@@ -347,7 +347,7 @@ register(Method(
     options=(_THREADS, _LOG)))
 register(Method(
     "pyvrp", "peers.pyvrp_peer:solve",
-    "peer: PyVRP's hybrid genetic search on the routing relaxation, then mrta's "
+    "peer: PyVRP (iterated local search, 0.14) on the routing relaxation, then mrta's "
     "collision-aware planner",
     deterministic=False, default_time_limit=10.0, progress=True, requires=("pyvrp",),
     extra="peers", claims="feasible"))

@@ -16,7 +16,7 @@ same way for every peer:
    proves nothing).
 
 :func:`mrta.planner.planned_solution` does step 2 without a deadline; on the 400-task
-warehouse instance of ``benchmarks/peers.py`` it takes 17 s, more than a 10 s budget, hence
+warehouse instance of ``benchmarks/compare_peers.py`` it takes 17 s, more than a 10 s budget, hence
 the loop with a deadline here (docs/peers.md).
 """
 

@@ -1,6 +1,6 @@
 """mrta's GAs beside the peers (PyVRP, OR-Tools on the routing relaxation) at equal budgets.
 
-    python benchmarks/peers.py [--budgets 10,60] [--tasks 40,100,200,400]
+    python benchmarks/compare_peers.py [--budgets 10,60] [--tasks 40,100,200,400]
                                [--maps random-32-32-20,warehouse-10-20-10-2-1]
                                [--methods hga,ga,pyvrp,ortools] [--csv OUT.csv]
 
@@ -17,10 +17,8 @@ from __future__ import annotations
 
 import argparse
 import csv
-import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from _common import print_table, shared_map
@@ -90,16 +88,7 @@ def run(method: str, inst: mrta.Instance, budget: float) -> dict[str, Any]:
             "first_plan_s": first[0] if first else None, "wall_s": wall}
 
 
-def unshadow_the_peers_package() -> None:
-    """This script is called peers.py and Python puts its folder first on the path, where
-    ``import peers.pyvrp_peer`` (done by the method registry) would find this file instead of
-    the package: take the folder off the path once ``_common`` is imported."""
-    here = Path(__file__).resolve().parent
-    sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != here]
-
-
 def main() -> None:
-    unshadow_the_peers_package()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--budgets", default="10,60", help="seconds, comma-separated (default 10,60)")
     ap.add_argument("--tasks", default="40,100,200,400",
