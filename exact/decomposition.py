@@ -13,6 +13,7 @@ incumbent. Then exclude P and repeat.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,10 +21,13 @@ import numpy as np
 import milp
 from exact.master import Master, Partition
 from milp import build, extract, solve_model, start_vector
+from milp.model import OutOfTime, estimate
+from milp.solver import routing_incumbent
 from mrta.instance import Instance
 from mrta.planner import planned_solution
+from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
-from mrta.routing_bound import MAX_TASKS, routing_optimum, subset_tours
+from mrta.routing_bound import MAX_TASKS, routing_optimum, simple_bound, subset_tours
 from mrta.routing_bound import tour_order as order_of
 from mrta.solution import Solution, Status
 from mrta.validate import certify
@@ -34,14 +38,19 @@ TOL = 1e-6
 MAX_SUBPROBLEM_COLUMNS = 150_000
 
 
-def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | None = None,
-          threads: int | None = None, log: bool = False, **_: Any) -> Solution:
+def solve(instance: Instance, *, seed: int | None = None, time_limit: float | None = 60.0,
+          on_progress: OnProgress | None = None, threads: int | None = None,
+          log: bool = False) -> Solution:
     """Prove the optimum by decomposition, or return the best solution with a proven bound.
 
     Parameters
     ----------
     time_limit
-        seconds for the whole loop (None: until proven).
+        wall-clock seconds for the whole loop (None: until proven).
+    on_progress
+        called with a :class:`mrta.progress.Progress` at each new best validated plan.
+    threads, log
+        HiGHS' threads and log, for the master and the restricted MILPs.
     seed
         ignored: the method is deterministic.
     """
@@ -51,25 +60,26 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
     inst = instance
     stats: dict[str, Any] = {"iterations": 0, "planner_exact": 0, "milp_calls": 0}
     if inst.n_tasks > MAX_TASKS:
-        return _too_many_tasks(inst, t0, time_limit, stats)
+        return _too_many_tasks(inst, t0, time_limit, stats, on_progress)
     tours = subset_tours(inst)
     tried: list[Partition] = []
     book = PathBook(inst)
     best: Solution | None = None
     best_cost = float("inf")
     open_bound = float("inf")  # least proven bound of partitions left unresolved at the limit
+    last_value = -float("inf")  # the master's last partition: every untried one costs more
     bound: float | None = None
-    status = Status.FEASIBLE
     # the cheapest partition by dynamic programming over subsets; the set-partitioning MILP
     # is built only if the loop has to go on past it
     try:
-        first = routing_optimum(inst, tours)
+        first = routing_optimum(inst, tours, deadline=deadline)
         pending: Partition | None = Partition(first.cost, first.subsets)
         floor = first.cost  # the cheapest partition: a bound on every solution
     except ValueError:
         pending, floor = None, float("inf")
+    except TimeoutError:  # not even the cheapest partition in time: a quick plan, no proof
+        return _out_of_time(inst, t0, stats, on_progress)
     master: Master | None = None
-    stats["iterations"] = 0
     while True:
         if best_cost <= floor + TOL * max(1.0, floor):
             bound = floor  # the incumbent meets the routing relaxation itself
@@ -85,22 +95,34 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
             left = None if deadline is None else max(0.0, deadline - time.perf_counter())
             p = master.next(time_limit=left)
             if p is None and master.timed_out:
-                bound = min(master.last_bound, open_bound, best_cost)
+                bound = min(max(master.last_bound, last_value), open_bound, best_cost)
+                break
+            if p is None and master.failed is not None:
+                # no claim from HiGHS: what the partitions returned so far prove
+                bound = min(last_value, open_bound, best_cost)
+                stats["message"] = (f"the master MILP stopped with HiGHS status "
+                                    f"{master.failed!r}; the bound is what the partitions "
+                                    "tried so far prove")
                 break
         stats["iterations"] += 1
-        if p is None:  # every partition tried
+        if p is None:  # proven by the master: every partition tried
             bound = min(best_cost, open_bound)
             break
+        last_value = max(last_value, p.value)
         if p.value >= best_cost - TOL * max(1.0, best_cost):
             bound = min(p.value, open_bound, best_cost)
             break
-        if deadline is not None and time.perf_counter() > deadline:
+        if deadline is not None and time.perf_counter() > deadline and best is not None:
             bound = min(p.value, open_bound)
-            break
+            break  # (without a plan yet, P's planner still runs: quick, and then a plan)
         sol, exact_value, lower = _subproblem(inst, tours[1], book, p, best_cost, deadline,
                                               stats, threads, log)
         if sol is not None and float(sol.objective or 0) < best_cost - 1e-9:
             best, best_cost = sol, float(sol.objective or 0)
+            if on_progress is not None:
+                on_progress(Progress(step=stats["iterations"], best=best_cost,
+                                     robots=best.robots_used, collisions=best.collisions,
+                                     plan=_constant(best)))
         if not exact_value:
             open_bound = min(open_bound, lower)  # P may still hide something down to ``lower``
         tried.append(p)
@@ -115,13 +137,22 @@ def solve(instance: Instance, *, time_limit: float | None = 60.0, seed: int | No
         bound = None if bound is None or not np.isfinite(bound) else bound
         return Solution(inst.name, "exact", Status.INFEASIBLE if proven else Status.NO_SOLUTION,
                         bound=bound, runtime_s=runtime, stats=stats)
-    assert bound is not None
+    if bound is None or not np.isfinite(bound):
+        bound = simple_bound(inst)
     bound = min(bound, best_cost)
+    status, proof = Status.FEASIBLE, None
     if best_cost - bound <= TOL * max(1.0, best_cost):
         status = Status.OPTIMAL
+        meets_floor = best_cost <= floor + TOL * max(1.0, floor)
+        proof = "routing bound" if meets_floor else "decomposition"
     best.status, best.bound, best.runtime_s, best.stats = status, bound, runtime, stats
-    best.method = "exact"
+    best.method, best.proof = "exact", proof
     return best
+
+
+def _constant(sol: Solution) -> Callable[[], Solution]:
+    """``Progress.plan`` for a plan already validated."""
+    return lambda: sol
 
 
 def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
@@ -135,16 +166,25 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
         stats["planner_exact"] += 1
         return planned, True, cost
     # the restricted MILP: the same robots and tasks; orders, paths and collisions free
-    remaining = None if deadline is None else max(0.1, deadline - time.perf_counter())
     tasks = [frozenset(j - 1 for j in r) for r in orders]
     cutoff = min(incumbent, cost) + TOL * max(1.0, min(incumbent, cost))
-    model = build(inst, options=milp.Options(), assignment=tasks, cutoff=cutoff, floor=p.value)
-    if model.n_columns > MAX_SUBPROBLEM_COLUMNS:
+    opts = milp.Options()
+    size = estimate(inst, options=opts, assignment=tasks, cutoff=True, floor=True)
+    left = None if deadline is None else deadline - time.perf_counter()
+    need = size.prepare_seconds("highspy") + size.overrun_seconds("highspy")
+    if size.columns > MAX_SUBPROBLEM_COLUMNS or (left is not None and need > left):
+        stats["milp_skipped"] = stats.get("milp_skipped", 0) + 1
+        return planned, False, p.value
+    try:
+        model = build(inst, options=opts, assignment=tasks, cutoff=cutoff, floor=p.value,
+                      deadline=deadline)
+    except OutOfTime:
         stats["milp_skipped"] = stats.get("milp_skipped", 0) + 1
         return planned, False, p.value
     start = start_vector(model, planned, ordered=True) if cost <= cutoff else None
-    raw = solve_model(model, backend="highspy", time_limit=remaining, threads=threads, log=log,
-                      start=start)
+    highs_deadline = None if deadline is None else deadline - size.overrun_seconds("highspy")
+    raw = solve_model(model, backend="highspy", deadline=highs_deadline, threads=threads,
+                      log=log, start=start)
     stats["milp_calls"] += 1
     status, x, bound = raw["status"], raw["x"], raw["bound"]
     if status == Status.OPTIMAL and x is not None:
@@ -161,23 +201,43 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
     return planned, False, lower
 
 
+def _out_of_time(inst: Instance, t0: float, stats: dict[str, Any],
+                 on_progress: OnProgress | None) -> Solution:
+    """The time ran out in the routing relaxation: nearest-neighbour tours along shortest
+    legs (planned where they collide), with the simple count bound."""
+    stats["message"] = ("the time limit ran out in the routing relaxation: the plan is the "
+                        "nearest-neighbour tours', the bound a simple count")
+    bound = simple_bound(inst)
+    sol = routing_incumbent(inst)
+    runtime = time.perf_counter() - t0
+    if sol is None:
+        return Solution(inst.name, "exact", Status.NO_SOLUTION, bound=bound, runtime_s=runtime,
+                        stats=stats)
+    sol.method, sol.status = "exact", Status.FEASIBLE
+    sol.bound, sol.runtime_s, sol.stats = min(bound, float(sol.objective or 0)), runtime, stats
+    if on_progress is not None:
+        on_progress(Progress(step=0, best=sol.objective, robots=sol.robots_used,
+                             collisions=sol.collisions, plan=_constant(sol)))
+    return sol
+
+
 def _too_many_tasks(inst: Instance, t0: float, time_limit: float | None,
-                    stats: dict[str, Any]) -> Solution:
-    """Beyond the master's enumeration: the hybrid GA's plan, with the MILP's robot-count bound
-    as a (weak) proven bound. Never claims a proof."""
+                    stats: dict[str, Any], on_progress: OnProgress | None) -> Solution:
+    """Beyond the master's enumeration: the hybrid GA's plan, with the simple count bound
+    (:func:`mrta.routing_bound.simple_bound`) as a (weak) proven bound. Never claims a proof."""
     from heuristics import hga
 
     budget = None if time_limit is None else 0.9 * time_limit
-    sol = hga.solve(inst, seed=1, time_limit=budget)
-    d = inst.paths.matrix
-    into = sum(min(float(d[i, j]) for i in range(inst.n_tasks + 1) if i != j)
-               for j in range(1, inst.n_tasks + 1))
-    lb = inst.robots_lower_bound()
-    bound = inst.fixed_cost * lb + inst.distance_cost * (into + lb * float(min(d[1:, 0])))
+    sol = hga.solve(inst, seed=1, time_limit=budget, on_progress=on_progress)
+    bound = simple_bound(inst)
     stats["fallback"] = (f"{inst.n_tasks} tasks is more than the {MAX_TASKS} the master "
                          "enumerates: plan from hga, bound from robots and cheapest entries")
+    stats["message"] = (f"fell back to hga: {inst.n_tasks} tasks is more than the {MAX_TASKS} "
+                        "exact's enumeration handles, so the plan is hga's (feasible) and the "
+                        "bound a simple count")
     sol.method, sol.status = "exact", Status.FEASIBLE if sol.status.has_solution else sol.status
     sol.bound = min(bound, float(sol.objective)) if sol.objective is not None else bound
+    sol.proof = None
     sol.runtime_s = time.perf_counter() - t0
     sol.stats = {**sol.stats, **stats}
     return sol

@@ -56,30 +56,36 @@ class Master:
         h.addRow(-inf, float(inst.robots), m, fleet, np.ones(m))
         self.h, self.inf = h, inf
         self.iterations = 0
+        self.exhausted = False
         self.timed_out = False
+        self.failed: str | None = None
         self.last_bound = -inf
 
     def next(self, time_limit: float | None = None) -> Partition | None:
-        """The cheapest partition not cut off yet, or None when none is left (or, with
-        ``timed_out`` set, when the time ran out first; ``last_bound`` then bounds every
-        partition left)."""
+        """The cheapest partition not cut off yet, or None, and then one of three says why:
+        ``exhausted`` (HiGHS proved that no partition is left), ``timed_out`` (the time ran out
+        first; ``last_bound`` bounds every partition left) or ``failed`` (any other HiGHS
+        status, e.g. a memory limit or an error, named there: no claim either way)."""
         import highspy
 
         self.h.setOptionValue("time_limit", float("inf") if time_limit is None else time_limit)
         self.h.run()
         self.iterations += 1
         status = self.h.getModelStatus()
+        self.exhausted = status == highspy.HighsModelStatus.kInfeasible
         self.timed_out = status == highspy.HighsModelStatus.kTimeLimit
+        self.failed = None
+        if status == highspy.HighsModelStatus.kOptimal:
+            x = np.asarray(self.h.getSolution().col_value)
+            chosen = np.flatnonzero(x > 0.5)
+            return Partition(float(self.cost[chosen].sum()),
+                             tuple(int(s) for s in self.columns[chosen]))
         if self.timed_out:
             dual = float(self.h.getInfo().mip_dual_bound)
             self.last_bound = dual if np.isfinite(dual) else -self.inf
-            return None
-        if status != highspy.HighsModelStatus.kOptimal:
-            return None
-        x = np.asarray(self.h.getSolution().col_value)
-        chosen = np.flatnonzero(x > 0.5)
-        return Partition(float(self.cost[chosen].sum()),
-                         tuple(int(s) for s in self.columns[chosen]))
+        elif not self.exhausted:
+            self.failed = self.h.modelStatusToString(status)
+        return None
 
     def exclude(self, p: Partition) -> None:
         """The no-good cut: never this set of tours again."""

@@ -140,8 +140,10 @@ def solve(instance: Instance, *, seed: int | None = None,
     floor = None
     if opts.routing_bound and inst.n_tasks <= MAX_TASKS:
         try:
-            relaxed = routing_optimum(inst)
+            relaxed = routing_optimum(inst, deadline=deadline)
         except ValueError:  # no tours within battery and fleet: HiGHS will prove infeasibility
+            relaxed = None
+        except TimeoutError:  # the time limit ends the run below
             relaxed = None
         if relaxed is not None:
             floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs

@@ -10,6 +10,8 @@ up to ``MAX_TASKS`` tasks.
 
 from __future__ import annotations
 
+import itertools
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,55 +55,115 @@ def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
     return moves, h
 
 
-def routing_optimum(inst: Instance,
-                    tours: tuple[np.ndarray, np.ndarray] | None = None) -> RoutingOptimum:
+def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None = None,
+                    deadline: float | None = None) -> RoutingOptimum:
     """The exact routing relaxation (see the module docstring); ``tours`` reuses the result
-    of :func:`subset_tours`."""
+    of :func:`subset_tours`. Past ``deadline`` (a ``time.perf_counter()`` instant) it stops
+    with ``TimeoutError``.
+
+    Dynamic programming over task subsets, one layer of subsets of equal size at a time, each
+    subset split into the tour holding its lowest task and the rest (so every partition is
+    counted once). Without the fleet first; only if that optimum needs more tours than there
+    are robots, again with the number of tours as a dimension.
+    """
     n = inst.n_tasks
     if n > MAX_TASKS:
         raise ValueError(f"the routing relaxation enumerates subsets: {n} tasks is more than "
                          f"{MAX_TASKS}")
     moves, h = tours if tours is not None else subset_tours(inst)
     full = 1 << n
-    fleet = min(inst.robots, n)
-    cost = inst.fixed_cost + inst.distance_cost * moves  # per feasible subset
+    cost = inst.fixed_cost + inst.distance_cost * moves  # per feasible subset (inf if not)
     feasible = np.isfinite(moves)
-    # best[r, M]: cheapest cover of tasks M by exactly r tours; each step takes the tour that
-    # contains the lowest task of M, so every partition is counted once
-    best = np.full((fleet + 1, full), np.inf)
-    best[0, 0] = 0.0
-    choice = np.zeros((fleet + 1, full), dtype=np.int64)
-    subsets = np.flatnonzero(feasible)
-    masks = np.arange(full)
-    lowest = np.full(full, -1)
-    for j in reversed(range(n)):
-        lowest[(masks >> j) & 1 == 1] = j
-    by_low: list[np.ndarray] = [subsets[(subsets >> j) & 1 == 1] for j in range(n)]
-    by_low = [s[(s & ((1 << j) - 1)) == 0] for j, s in enumerate(by_low)]
-    for mask in range(1, full):
-        cands = by_low[lowest[mask]]
-        cands = cands[(cands & ~mask) == 0]
-        if cands.size == 0:
-            continue
-        rest = mask ^ cands
-        total = best[:-1, rest] + cost[cands][None, :]  # (fleet, candidates)
-        arg = np.argmin(total, axis=1)
-        val = total[np.arange(fleet), arg]
-        better = val < best[1:, mask]
-        best[1:, mask] = np.where(better, val, best[1:, mask])
-        choice[1:, mask] = np.where(better, cands[arg], choice[1:, mask])
-    r = int(np.argmin(best[:, full - 1]))
-    if not np.isfinite(best[r, full - 1]):
+    feasible[0] = False
+    best = np.full(full, np.inf)
+    best[0] = 0.0
+    choice = np.zeros(full, dtype=np.int64)
+    for k in range(1, n + 1):  # a layer needs only the smaller ones: made one at a time
+        masks, subs, starts = _layer(n, k, feasible, deadline)
+        _relax(best, best, choice, masks, subs, starts, cost)
+    fleet = min(inst.robots, n)
+    if np.isfinite(best[full - 1]) and _count(choice, full - 1) <= fleet:
+        return _recover(inst, h, float(best[full - 1]), [choice], [full - 1])
+    # best_r[r, M]: cheapest cover of tasks M by exactly r tours
+    best_r = np.full((fleet + 1, full), np.inf)
+    best_r[0, 0] = 0.0
+    choice_r = np.zeros((fleet + 1, full), dtype=np.int64)
+    for k in range(1, n + 1):
+        masks, subs, starts = _layer(n, k, feasible, deadline)
+        for r in range(1, fleet + 1):
+            _relax(best_r[r - 1], best_r[r], choice_r[r], masks, subs, starts, cost)
+    r = int(np.argmin(best_r[:, full - 1]))
+    if not np.isfinite(best_r[r, full - 1]):
         raise ValueError("no set of tours within the battery and the fleet serves every task")
-    routes, chosen = [], []
-    mask = full - 1
+    return _recover(inst, h, float(best_r[r, full - 1]), [choice_r[q] for q in range(r, 0, -1)],
+                    [full - 1])
+
+
+def _check(deadline: float | None) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise TimeoutError("the routing relaxation ran out of time")
+
+
+def _layer(n: int, k: int, feasible: np.ndarray,
+           deadline: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every subset M of k tasks with each feasible tour T in M holding M's lowest task:
+    (M per pair, T per pair, where each M's pairs start); pairs grouped by M."""
+    _check(deadline)
+    combos = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)  # ascending
+    masks = (np.int64(1) << combos).sum(axis=1)
+    low = np.int64(1) << combos[:, 0]
+    others = np.int64(1) << combos[:, 1:]  # (masks, k - 1)
+    pattern = (np.arange(1 << (k - 1))[:, None] >> np.arange(k - 1)) & 1  # (2^(k-1), k - 1)
+    # tour = the lowest task plus any of the others (float matmul: exact below 2**53, and fast)
+    subs = (low[:, None] + (others.astype(np.float64) @ pattern.T.astype(np.float64))
+            .astype(np.int64)).ravel()
+    owner = np.repeat(np.arange(len(masks)), 1 << (k - 1))
+    keep = feasible[subs]
+    subs, owner = subs[keep], owner[keep]
+    starts = np.searchsorted(owner, np.arange(len(masks)))
+    return masks, subs, np.append(starts, len(subs))
+
+
+def _relax(src: np.ndarray, dst: np.ndarray, choice: np.ndarray, masks: np.ndarray,
+           subs: np.ndarray, starts: np.ndarray, cost: np.ndarray) -> None:
+    """dst[M] = min over the pairs (M, T) of src[M - T] + cost[T], its T in choice[M]."""
+    counts = np.diff(starts)
+    has = counts > 0
+    if not has.any():
+        return
+    owners = np.repeat(np.arange(len(masks)), counts)
+    total = src[masks[owners] ^ subs] + cost[subs]
+    low = np.minimum.reduceat(total, starts[:-1][has])  # pairs are grouped by mask
+    at_min = np.flatnonzero(total == np.repeat(low, counts[has]))
+    _, first = np.unique(owners[at_min], return_index=True)  # the first cheapest per mask
+    pick = at_min[first]
+    m = masks[owners[pick]]
+    better = total[pick] < dst[m]
+    dst[m[better]] = total[pick][better]
+    choice[m[better]] = subs[pick][better]
+
+
+def _count(choice: np.ndarray, mask: int) -> int:
+    tours = 0
     while mask:
-        sub = int(choice[r, mask])
+        mask ^= int(choice[mask])
+        tours += 1
+    return tours
+
+
+def _recover(inst: Instance, h: np.ndarray, value: float, choices: list[np.ndarray],
+             start: list[int]) -> RoutingOptimum:
+    """The tours of the optimum: one choice table for every tour (the fleet DP), or one for
+    all of them."""
+    routes, chosen = [], []
+    mask, q = start[0], 0
+    while mask:
+        sub = int(choices[min(q, len(choices) - 1)][mask])
         routes.append(tour_order(inst, h, sub))
         chosen.append(sub)
         mask ^= sub
-        r -= 1
-    return RoutingOptimum(float(best[:, full - 1].min()), routes, tuple(sorted(chosen)))
+        q += 1
+    return RoutingOptimum(value, routes, tuple(sorted(chosen)))
 
 
 def tour_order(inst: Instance, h: np.ndarray, subset: int) -> list[int]:

@@ -92,3 +92,51 @@ def test_the_routing_relaxation_puts_the_right_task_on_a_route_of_its_own(gate):
     opt = routing_optimum(gate)
     assert opt.cost == 140 and sorted(map(sorted, opt.routes)) == [[1, 2], [3]]
     assert simple_bound(gate) <= opt.cost
+
+
+def partitions(items: list[int]):
+    """Every set partition of ``items`` (as lists of blocks)."""
+    if not items:
+        yield []
+        return
+    first, rest = items[0], items[1:]
+    for part in partitions(rest):
+        for k in range(len(part)):
+            yield [*part[:k], [first, *part[k]], *part[k + 1 :]]
+        yield [[first], *part]
+
+
+@pytest.mark.parametrize("fixed,robots", [(60.0, 6), (0.0, 6), (0.0, 2), (0.0, 1), (60.0, 2)])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_routing_optimum_is_the_cheapest_partition_within_the_fleet(seed, fixed, robots):
+    """Against every set partition of 6 tasks: with the fleet slack (one pass over subsets)
+    and binding (tours counted too: fixed cost 0 makes many tours attractive)."""
+    import dataclasses
+
+    from mrta.generate import generate_instance
+
+    inst = generate_instance(size=(8, 8), blocked_ratio=0.2, tasks=6, robots=6, battery=30,
+                             seed=seed)
+    try:
+        inst = dataclasses.replace(inst, fixed_cost=fixed, robots=robots)
+    except mrta.InstanceError:
+        pytest.skip("the battery needs more robots")
+    moves, _ = subset_tours(inst)
+    best = min((sum(inst.fixed_cost + inst.distance_cost * moves[sum(1 << (j - 1) for j in b)]
+                    for b in part)
+                for part in partitions(list(range(1, 7))) if len(part) <= robots),
+               default=float("inf"))
+    if not np.isfinite(best):
+        with pytest.raises(ValueError):
+            routing_optimum(inst)
+        return
+    opt = routing_optimum(inst)
+    assert opt.cost == pytest.approx(best) and len(opt.routes) <= robots
+    assert routing_cost(inst, opt.routes) == pytest.approx(best)
+
+
+def test_the_routing_optimum_stops_at_its_deadline(gate):
+    import time
+
+    with pytest.raises(TimeoutError):
+        routing_optimum(gate, deadline=time.perf_counter() - 1)

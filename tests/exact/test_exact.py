@@ -94,3 +94,175 @@ def test_no_partition_within_battery_and_fleet_is_proven_infeasible():
 def test_the_first_partition_comes_from_the_subset_dp_without_building_the_master(paper):
     sol = exact.solve(paper)
     assert sol.stats["master_columns"] is None and sol.stats["iterations"] == 1
+
+
+def from_toml(text: str) -> mrta.Instance:
+    import tomllib
+
+    from mrta.instance import instance_from_dict
+
+    return instance_from_dict(tomllib.loads(text))
+
+
+GATE = """
+name = "depot-gate"
+[grid]
+width = 5
+height = 3
+connectivity = 8
+rows = ["..@..", ".....", "..@.."]
+[depot]
+cell = [1, 2]
+[tasks]
+cells = [[0, 0], [2, 0], [1, 4]]
+service_time = 1
+[robots]
+count = 3
+battery = 12
+"""
+
+# Four tasks on a 3x3 grid around one free column: the planner's tours wait on the depot before
+# leaving, and the restricted MILP gets them as its start. 209.8 by tests/brute.py.
+WAIT_AT_DEPOT = """
+name = "wait-at-depot-3x3"
+[grid]
+width = 3
+height = 3
+connectivity = 4
+rows = ["..@", "@..", "@.@"]
+[depot]
+cell = 8
+[tasks]
+cells = [5, 6, 1, 2]
+service_time = 2
+[robots]
+count = 4
+battery = 8
+[motion]
+allow_wait = true
+"""
+
+
+def test_a_task_reached_only_through_the_depot_gets_a_route_of_its_own():
+    inst = from_toml(GATE)
+    sol = exact.solve(inst)
+    assert sol.status == Status.OPTIMAL and sol.objective == 140
+    assert sol.proof == "routing bound" and mrta.validate(inst, sol).feasible
+
+
+def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
+    """The planner's plan waits on the depot; the restricted MILP must hold it as its start
+    (it used to exit: "the warm start's step 8 -> 8 at t=0 is not in the model")."""
+    import exact.decomposition as dec
+
+    starts = []
+    real = dec.start_vector
+
+    def spy(model, sol, ordered=False):
+        starts.append(sol)
+        return real(model, sol, ordered)
+
+    monkeypatch.setattr(dec, "start_vector", spy)
+    inst = from_toml(WAIT_AT_DEPOT)
+    sol = exact.solve(inst)
+    assert any(r.path[1] == inst.depot for s in starts for r in s.routes)
+    assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
+    assert sol.objective == pytest.approx(209.8)  # tests/brute.py: 209.8 (4 s, not rerun)
+
+
+class StatusProxy:
+    """A Highs object whose model status is replaced (as if HiGHS hit its memory limit)."""
+
+    def __init__(self, h, status):
+        self.h, self.status = h, status
+
+    def getModelStatus(self):
+        return self.status
+
+    def __getattr__(self, name):
+        return getattr(self.h, name)
+
+
+def test_only_proven_infeasibility_ends_the_enumeration(paper):
+    import highspy
+
+    master = Master(dataclasses.replace(paper, battery=40))
+    real = master.h
+    master.h = StatusProxy(real, highspy.HighsModelStatus.kMemoryLimit)
+    assert master.next() is None
+    assert master.failed is not None and "emory" in master.failed
+    assert not master.exhausted and not master.timed_out
+    master.h = real
+    tiny = Master(from_toml(GATE))
+    while (p := tiny.next()) is not None:
+        tiny.exclude(p)
+    assert tiny.exhausted and tiny.failed is None
+
+
+def test_a_master_that_fails_gives_feasible_with_the_bound_so_far(small, monkeypatch):
+    """corridor-3x3 needs the master after its first partition; if HiGHS then fails, the
+    result is no proof: feasible, the bound proven by the partitions tried, a message."""
+
+    def failing(self, time_limit=None):
+        self.failed, self.exhausted, self.timed_out = "Memory limit reached", False, False
+        return None
+
+    monkeypatch.setattr(Master, "next", failing)
+    inst = small["corridor-3x3"]
+    sol = exact.solve(inst)
+    assert sol.status == Status.FEASIBLE and sol.proof is None
+    assert "Memory limit reached" in sol.stats["message"]
+    assert routing_optimum(inst).cost <= sol.bound < sol.objective
+
+
+def test_the_proof_is_recorded(paper, small):
+    assert exact.solve(paper).proof == "routing bound"  # the planner meets the relaxation
+    sol = exact.solve(small["corridor-3x3"])
+    assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
+
+
+def test_the_fallback_says_so_in_its_message():
+    inst = generate_instance(size=(12, 12), tasks=18, robots=18, battery=60, seed=4)
+    sol = exact.solve(inst, time_limit=2)
+    assert sol.proof is None and "hga" in sol.stats["message"]
+    assert "more than the 16" in sol.stats["fallback"]
+
+
+def test_on_progress_hears_every_new_best_validated_plan(small):
+    from mrta.progress import Progress
+
+    inst = small["corridor-3x3"]
+    events: list[Progress] = []
+    sol = exact.solve(inst, on_progress=events.append)
+    bests = [e.best for e in events]
+    assert bests and bests == sorted(bests, reverse=True)
+    assert bests[-1] == pytest.approx(sol.objective)
+    assert all(mrta.validate(inst, e.plan()).feasible for e in events)
+
+
+def test_the_time_limit_holds_with_restricted_milps_in_the_loop():
+    """A loose check (benchmarks/exact_decomposition.py measures it): 14 tasks on a 32x32
+    map, 2 s."""
+    import time
+
+    from conftest import shared_map
+
+    inst = generate_instance(map_path=shared_map("random-32-32-20.map"), tasks=14, robots=14,
+                             battery=150, seed=1)
+    t0 = time.perf_counter()
+    sol = exact.solve(inst, time_limit=2.0)
+    assert time.perf_counter() - t0 < 2.0 * 1.1 + 4
+    assert sol.status in (Status.OPTIMAL, Status.FEASIBLE)
+    assert sol.bound is not None and sol.bound <= sol.objective
+
+
+def test_a_time_limit_inside_the_routing_relaxation_still_gives_a_plan(paper, monkeypatch):
+    import exact.decomposition as dec
+
+    def late(*args, **kwargs):
+        raise TimeoutError("the routing relaxation ran out of time")
+
+    monkeypatch.setattr(dec, "routing_optimum", late)
+    sol = exact.solve(paper, time_limit=1.0)
+    assert sol.status == Status.FEASIBLE and mrta.validate(paper, sol).feasible
+    assert "routing relaxation" in sol.stats["message"] and sol.bound <= sol.objective
