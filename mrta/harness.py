@@ -8,8 +8,11 @@ each row checked by the validator and appended to a CSV as soon as it finishes.
 - A run that raises becomes a row with status ``error`` and its message; the sweep goes on.
 - Runs go to a local process pool (``jobs``) or a Dask cluster (``scheduler``); results are
   appended in the order they finish.
-- When the sweep ends, ``gap`` is filled against the best proven bound per instance and a
-  summary per (instance, method) is written beside the CSV.
+- When the sweep ends, ``gap`` is filled against the best proven bound per instance (from any
+  row, or from a reference table of known optima and bounds), a summary per (instance, method)
+  is written beside the CSV (``OUT.summary.csv``), and the paired comparison of each two methods
+  (win/tie/loss and the Wilcoxon signed-rank test, :mod:`mrta.stats`) beside it
+  (``OUT.pairs.csv``). Gaps are fractions in every CSV: 0.05 is 5 %.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import os
 import time
 import tomllib
 import traceback
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -228,24 +231,30 @@ def compare(instance_paths: Sequence[str | Path], method_names: Sequence[str],
             seeds: Sequence[int], out: str | Path, *, time_limit: float | None = None,
             jobs: int = 1, scheduler: str | None = None,
             params: dict[str, dict[str, Any]] | None = None, progress: bool = True,
-            on_row: Callable[[dict[str, Any]], None] | None = None) -> Path:
-    """Run the sweep, appending rows to ``out``; then fill gaps and write the summary.
+            on_row: Callable[[dict[str, Any]], None] | None = None,
+            reference: str | Path | Mapping[str, float] | None = None) -> Path:
+    """Run the sweep, appending rows to ``out``; then fill gaps and write the summary and the
+    method pairs.
 
+    ``reference`` is a CSV of known optima or bounds (see :func:`read_reference`), or its
+    contents as {instance name: bound}; gaps use the best of it and the table's own bounds.
     Returns the path of the summary CSV.
     """
     for name in method_names:
         methods.get(name)
+    ref = read_reference(reference) if isinstance(reference, str | Path) else reference
     instances = [read_instance(p) for p in instance_paths]
     log = ResultLog(Path(out))
     with log.locked():
         return _sweep(log, instances, method_names, seeds, time_limit, jobs, scheduler, params,
-                      progress, on_row)
+                      progress, on_row, ref)
 
 
 def _sweep(log: ResultLog, instances: Sequence[Instance], method_names: Sequence[str],
            seeds: Sequence[int], time_limit: float | None, jobs: int, scheduler: str | None,
            params: dict[str, dict[str, Any]] | None, progress: bool,
-           on_row: Callable[[dict[str, Any]], None] | None) -> Path:
+           on_row: Callable[[dict[str, Any]], None] | None,
+           reference: Mapping[str, float] | None = None) -> Path:
     specs = plan(instances, method_names, seeds, time_limit, params)
     done = log.done_keys()
     todo = [s for s in specs if s.key not in done]
@@ -262,7 +271,7 @@ def _sweep(log: ResultLog, instances: Sequence[Instance], method_names: Sequence
     if todo:
         _run(todo, record, jobs=jobs, scheduler=scheduler, progress=progress,
              skipped=len(specs) - len(todo))
-    return finish(log)
+    return finish(log, reference)
 
 
 def _run(todo: list[RunSpec], record: Callable[[dict[str, Any]], None], *, jobs: int,
@@ -320,8 +329,55 @@ def _run_dask(todo: list[RunSpec], record: Callable[[dict[str, Any]], None], add
 # -- gaps and summaries -------------------------------------------------------------------
 
 
-def best_bounds(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Per instance hash: the best proven lower bound from any row (a bound, or an optimum)."""
+def read_reference(path: str | Path) -> dict[str, float]:
+    """A table of known optima or bounds: {instance name: proven lower bound}.
+
+    A CSV with a column ``instance`` and a column ``optimum`` or ``bound`` (or both: the larger
+    counts; an optimum is a proven bound); other columns are ignored, so
+    ``instances/optima.csv`` reads as it is. Empty cells are skipped; an instance listed twice
+    keeps its largest bound.
+    """
+    import csv
+
+    name = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            fields = reader.fieldnames or []
+            columns = [c for c in ("optimum", "bound") if c in fields]
+            if "instance" not in fields or not columns:
+                raise MrtaError(f"--reference {name}: expected a CSV with columns 'instance' and "
+                                f"'optimum' or 'bound', found {fields}")
+            out: dict[str, float] = {}
+            for line, row in enumerate(reader, start=2):
+                inst = (row.get("instance") or "").strip()
+                for c in columns:
+                    text = (row.get(c) or "").strip()
+                    if not text:
+                        continue
+                    value = _num(text)
+                    if value is None or not inst:
+                        raise MrtaError(f"--reference {name}, line {line}: expected an instance "
+                                        f"name and a finite number in '{c}', got {text!r}")
+                    out[inst] = max(out.get(inst, -math.inf), value)
+    except FileNotFoundError:
+        raise MrtaError(f"--reference {name}: file does not exist") from None
+    except (UnicodeDecodeError, csv.Error, IsADirectoryError) as exc:
+        raise MrtaError(f"--reference {name}: not a readable CSV ({exc})") from None
+    return out
+
+
+def instance_key(row: Mapping[str, Any]) -> str:
+    """What identifies a row's instance: its content hash, or its name in tables without one."""
+    h = row.get("instance_hash")
+    return str(h) if h not in (None, "") and not (isinstance(h, float) and math.isnan(h)) \
+        else str(row["instance"])
+
+
+def best_bounds(rows: Sequence[Mapping[str, Any]],
+                reference: Mapping[str, float] | None = None) -> dict[str, float]:
+    """Per instance (:func:`instance_key`): the best proven lower bound from any row (a bound,
+    or an optimum) or from ``reference`` ({instance name: bound})."""
     best: dict[str, float] = {}
     for r in rows:
         vals = []
@@ -329,11 +385,35 @@ def best_bounds(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
             vals.append(_num(r["bound"]))
         if r.get("status") == "optimal" and _num(r.get("objective")) is not None:
             vals.append(_num(r["objective"]))
+        if reference and str(r.get("instance")) in reference:
+            vals.append(reference[str(r["instance"])])
         for v in vals:
             assert v is not None
-            h = r["instance_hash"]
+            h = instance_key(r)
             best[h] = max(best.get(h, -math.inf), v)
     return best
+
+
+def check_reference(rows: Sequence[Mapping[str, Any]], reference: Mapping[str, float]) -> None:
+    """Refuse a reference bound above the cost of a checked plan of the same instance name: it
+    belongs to another instance (a lower bound never exceeds a feasible cost)."""
+    for r in rows:
+        obj, name = _num(r.get("objective")), str(r.get("instance"))
+        if (name in reference and obj is not None and r.get("status") in ("optimal", "feasible")
+                and reference[name] > obj * (1 + GAP_TOL) + 1e-9):
+            seed = "" if r.get("seed") in (None, "") else f", seed {r['seed']}"
+            raise MrtaError(f"--reference: {name}'s bound {reference[name]:g} is above the cost "
+                            f"{obj:g} of a checked plan ({r.get('method')}{seed}); the reference "
+                            "is for another instance of that name")
+
+
+def gap(objective: Any, bound: float | None) -> float | None:
+    """``(objective - bound) / objective`` (SPEC §5), a fraction; None where unknown."""
+    obj = _num(objective)
+    if obj in (None, 0) or bound is None:
+        return None
+    assert obj is not None
+    return max(0.0, (obj - bound) / obj)
 
 
 def _num(v: Any) -> float | None:
@@ -346,16 +426,33 @@ def _num(v: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def finish(log: ResultLog) -> Path:
-    """Fill ``gap`` against each instance's best bound, rewrite the CSV atomically, and write
-    the summary table; returns the summary's path."""
+def pairs_path(path: str | Path) -> Path:
+    """``OUT.pairs.csv`` beside the results table ``OUT.csv``."""
+    p = Path(path)
+    return p.with_name(p.stem + ".pairs.csv")
+
+
+def summary_path(path: str | Path) -> Path:
+    """``OUT.summary.csv`` beside the results table ``OUT.csv``."""
+    p = Path(path)
+    return p.with_name(p.stem + ".summary.csv")
+
+
+def finish(log: ResultLog, reference: Mapping[str, float] | None = None) -> Path:
+    """Fill ``gap`` against each instance's best bound (the table's and ``reference``'s),
+    rewrite the CSV atomically, and write the summary and the method pairs; returns the
+    summary's path."""
     import pandas as pd
 
+    from mrta import stats
+
     rows = log.rows()
-    bounds = best_bounds(rows)
+    if reference:
+        check_reference(rows, reference)
+    bounds = best_bounds(rows, reference)
     for r in rows:
-        obj, b = _num(r.get("objective")), bounds.get(r["instance_hash"])
-        r["gap"] = "" if obj in (None, 0) or b is None else f"{max(0.0, (obj - b) / obj):.6g}"
+        g = gap(r.get("objective"), bounds.get(instance_key(r)))
+        r["gap"] = "" if g is None else f"{g:.6g}"
     tmp = log.path.with_suffix(".tmp")
     with open(tmp, "w", encoding="utf-8", newline="") as f:
         f.write(_csv_line(COLUMNS))
@@ -364,13 +461,15 @@ def finish(log: ResultLog) -> Path:
     os.replace(tmp, log.path)
     table = pd.DataFrame(rows, columns=COLUMNS)
     summary = summarise(table, bounds)
-    path = log.path.with_name(log.path.stem + ".summary.csv")
+    path = summary_path(log.path)
     summary.to_csv(path, index=False)
+    stats.pairwise(table).to_csv(pairs_path(log.path), index=False)
     return path
 
 
 def summarise(table: Any, bounds: dict[str, float] | None = None) -> Any:
-    """Per (instance, method): runs, optimal-hit rate, cost and gap statistics, mean runtime."""
+    """Per (instance, method): runs, optimal-hit rate, cost and gap statistics (gaps as
+    fractions), mean runtime."""
     import pandas as pd
 
     t = table.copy()
@@ -380,7 +479,7 @@ def summarise(table: Any, bounds: dict[str, float] | None = None) -> Any:
     out = []
     for (name, method), g in t.groupby(["instance", "method"], sort=False):
         ok = g[g["status"].isin(["optimal", "feasible"])]
-        b = bounds.get(str(g["instance_hash"].iloc[0]))
+        b = bounds.get(instance_key(g.iloc[0]))
         hit = None
         if b is not None and len(g):
             hit = float((ok["objective"] <= b * (1 + GAP_TOL) + 1e-9).sum()) / len(g)
