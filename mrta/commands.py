@@ -1,10 +1,10 @@
-"""Commands that run solvers (solve, runs, plot); registered into the CLI's parser."""
+"""Commands that run solvers (solve, runs, compare), draw figures (plot) and plans (draw,
+animate, steps); registered into the CLI's parser."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import statistics
@@ -400,52 +400,45 @@ def _plot_parser(sub: argparse._SubParsersAction) -> None:
     conv = kinds.add_parser(
         "convergence", help="best cost per generation (the paper's Figure 2)",
         description="Best cost per generation of every run in a CSV from 'mrta runs' (thin "
-                    "lines), the best run in bold with its population mean dashed.")
+                    "lines) and their median, the best run in bold with its population mean "
+                    "dashed, and the optimum (or best proven bound) as a dotted line where it "
+                    "is known: from --reference or a bound in the table.")
     conv.add_argument("csv", help="CSV written by mrta runs")
     conv.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    add_reference_option(conv)
     conv.set_defaults(func=cmd_plot_convergence)
 
 
-def read_table(path: str, needed: list[str]) -> Any:
-    import pandas as pd
+REFERENCE_HELP = ("a CSV of known optima or proven bounds, with columns 'instance' and "
+                  "'optimum' or 'bound' (instances/optima.csv is one); gaps use the best of it "
+                  "and the bounds in the table. Instances are matched by name")
 
-    try:
-        table = pd.read_csv(path)
-    except FileNotFoundError:
-        raise MrtaError(f"{path}: file does not exist") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise MrtaError(f"{path}: not a readable CSV: {exc}") from None
-    missing = [c for c in needed if c not in table.columns]
-    if missing:
-        raise MrtaError(f"{path}: expected columns {missing}; is it a table from mrta runs?")
-    return table
+
+def add_reference_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--reference", metavar="FILE.csv", help=REFERENCE_HELP)
+
+
+def _reference(args: argparse.Namespace) -> dict[str, float] | None:
+    from mrta import harness
+
+    return harness.read_reference(args.reference) if args.reference else None
+
+
+def read_table(path: str, needed: list[str]) -> Any:
+    from mrta import plots
+
+    return plots.read_table(path, needed)
 
 
 def cmd_plot_convergence(args: argparse.Namespace) -> int:
+    from mrta import plots
+
     _cli()._check_out_suffix(args.out, (".png", ".svg", ".pdf"))
+    reference = _reference(args)
     table = read_table(args.csv, ["instance", "method", "seed", "objective", "history"])
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    best_row = table.loc[table["objective"].astype(float).idxmin()]
-    for _, row in table.iterrows():
-        ax.plot(json.loads(row["history"]), color="0.75", lw=0.8)
-    best = json.loads(best_row["history"])
-    ax.plot(best, color="C0", lw=2.2, label=f"best run (seed {best_row['seed']}): best cost")
-    if "history_mean" in table.columns and isinstance(best_row["history_mean"], str):
-        mean = [m for m in json.loads(best_row["history_mean"]) if math.isfinite(m)]
-        ax.plot(mean, color="C1", lw=1.2, ls="--", label="best run: population mean")
-    ax.plot([], color="0.75", lw=0.8, label=f"all {len(table)} runs: best cost")
-    ax.set_xlabel("generation")
-    ax.set_ylabel("cost (fixed + distance + penalty)")
-    ax.set_title(f"{best_row['instance']}: {best_row['method']} convergence")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.savefig(args.out, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    if not table["objective"].notna().any():
+        raise MrtaError(f"{args.csv}: no run has a cost to draw")
+    plots.convergence(table, args.out, reference)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
@@ -462,8 +455,13 @@ def _compare_parser(sub: argparse._SubParsersAction) -> None:
                     "each solution with the validator, append its row to the CSV at once and "
                     "its solution to the folder beside it (OUT.solutions/). Rerunning the same "
                     "command runs only what is missing. At the end the gap column is filled "
-                    "against the best proven bound per instance and a summary per (instance, "
-                    "method) is written to OUT.summary.csv and printed. Deterministic methods "
+                    "against the best proven bound per instance (from any row, or from "
+                    "--reference), a summary per (instance, method) is written to "
+                    "OUT.summary.csv and each two methods are compared on the same instances "
+                    "and seeds (lower cost won, tied, lost; the Wilcoxon signed-rank test) in "
+                    "OUT.pairs.csv; both are printed. Gaps are fractions in the CSVs "
+                    "((cost - bound) / cost: 0.05 is 5 %) and percent in the printed tables, "
+                    "whose headers say '%'. Deterministic methods "
                     f"({', '.join(m.name for m in methods.METHODS.values() if m.deterministic)}"
                     ") run once per instance. Two sweeps cannot write one table at once.",
         epilog="Example: mrta compare instances/small/*.toml --methods milp,ga,hga --seeds 1-5 "
@@ -481,6 +479,7 @@ def _compare_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="send the runs to this Dask scheduler instead (needs mrta[dist])")
     p.add_argument("--out", required=True, metavar="results.csv", help="the result table")
+    add_reference_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
 
@@ -500,22 +499,58 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise MrtaError("--jobs and --scheduler: choose one")
     seeds = harness.parse_seeds(args.seeds)
     out = check_out(args.out, (".csv",))
+    reference = _reference(args)
     try:
         summary = harness.compare(args.instances, names, seeds, out, time_limit=args.time_limit,
                                   jobs=args.jobs, scheduler=args.scheduler, params=params,
-                                  progress=not args.quiet)
+                                  progress=not args.quiet, reference=reference)
     except KeyboardInterrupt:
         print(f"mrta compare: interrupted; finished runs are in {out}; rerun the same command "
               "to go on", file=sys.stderr)
         return 130
-    table = pd.read_csv(summary)
-    with pd.option_context("display.max_columns", None, "display.width", 200,
-                           "display.float_format", "{:.4g}".format):
-        print(table[["instance", "method", "runs", "solved", "optimal_hit_rate", "mean_cost",
-                     "min_cost", "max_cost", "mean_gap", "max_gap", "mean_runtime_s"]]
-              .to_string(index=False))
-    print(f"wrote {out} and {summary}", file=sys.stderr)
+    print_summary(pd.read_csv(summary))
+    pairs = harness.pairs_path(out)
+    print_pairs(pd.read_csv(pairs, keep_default_na=False, na_values=[""]))
+    if pd.read_csv(out)["gap"].isna().all():
+        print("note: no instance has a proven bound, so every gap is empty; add milp or exact to "
+              "--methods, or give --reference FILE (e.g. instances/optima.csv)", file=sys.stderr)
+    print(f"wrote {out}, {summary} and {pairs}", file=sys.stderr)
     return 0
+
+
+SUMMARY_PRINTED = {"instance": "instance", "method": "method", "runs": "runs",
+                   "solved": "solved", "optimal_hit_rate": "optimal %", "mean_cost": "mean cost",
+                   "min_cost": "min cost", "max_cost": "max cost", "mean_gap": "mean gap %",
+                   "max_gap": "max gap %", "mean_runtime_s": "mean s"}
+
+
+def print_summary(table: Any) -> None:
+    """The summary table as text: rates and gaps in percent (the CSV holds fractions)."""
+    import pandas as pd
+
+    t = table[list(SUMMARY_PRINTED)].copy()
+    for c in ("optimal_hit_rate", "mean_gap", "max_gap"):
+        t[c] = pd.to_numeric(t[c], errors="coerce") * 100
+
+    def fmt(x: Any) -> str:
+        return "-" if pd.isna(x) else f"{x:.4g}"
+
+    with pd.option_context("display.max_columns", None, "display.width", 200):
+        print(t.rename(columns=SUMMARY_PRINTED).to_string(
+            index=False, na_rep="-", formatters={v: fmt for k, v in SUMMARY_PRINTED.items()
+                                     if k not in ("instance", "method", "runs", "solved")}))
+
+
+def print_pairs(pairs: Any) -> None:
+    """Each two methods, paired on (instance, seed), in words."""
+    from mrta import stats
+
+    lines = stats.describe_pairs(pairs)
+    if lines:
+        print("\nmethods paired on (instance, seed): runs with the lower cost, Wilcoxon "
+              "signed-rank test on the cost differences")
+        for line in lines:
+            print("  " + line)
 
 
 # -- more figures --------------------------------------------------------------------------
@@ -526,86 +561,174 @@ def _plot_more(sub: argparse._SubParsersAction) -> None:
     """Adds 'gaps' and 'scaling' under 'plot' (the parser made by _plot_parser)."""
     plot = sub.choices["plot"]
     kinds = next(a for a in plot._actions if isinstance(a, argparse._SubParsersAction))
-    gaps = kinds.add_parser("gaps", help="mean gap per instance and method",
-                            description="Mean optimality gap (min to max as error bars) of "
-                                        "each method on each instance of a compare table.")
+    gaps = kinds.add_parser(
+        "gaps", help="gap (%%) per instance and method",
+        description="Optimality gap in percent of each method on each instance of a compare "
+                    "table: a bar and a marker at the mean over seeds (so a zero gap shows), "
+                    "min to max as a whisker, the value written above; 'no bound' where no "
+                    "proven bound is known. Gaps are recomputed from the table's bounds and "
+                    "--reference.")
     gaps.add_argument("csv", help="CSV written by mrta compare")
     gaps.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    add_reference_option(gaps)
     gaps.set_defaults(func=cmd_plot_gaps)
-    sc = kinds.add_parser("scaling", help="runtime and gap against instance size",
-                          description="Mean runtime (log scale) and mean gap of each method "
-                                      "against the number of tasks, from a compare table.")
+    sc = kinds.add_parser(
+        "scaling", help="run time and gap (%%) against instance size",
+        description="Run time (s, log scale) and gap (%) of each method against the number of "
+                    "tasks, from a compare table: the median over every run of every instance "
+                    "of a size, min to max as a band; methods are set slightly apart on the "
+                    "task axis so that equal values stay visible.")
     sc.add_argument("csv", help="CSV written by mrta compare")
     sc.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    add_reference_option(sc)
     sc.set_defaults(func=cmd_plot_scaling)
 
 
-def _compare_table(path: str) -> Any:
+def _compare_table(path: str, reference: dict[str, float] | None) -> Any:
     import pandas as pd
 
-    t = read_table(path, ["instance", "method", "status", "objective", "gap", "runtime_s",
-                          "tasks"])
-    for c in ("objective", "gap", "runtime_s", "tasks"):
+    from mrta import plots
+
+    t = read_table(path, ["instance", "method", "status", "objective", "bound", "gap",
+                          "runtime_s", "tasks"])
+    for c in ("objective", "bound", "gap", "runtime_s", "tasks"):
         t[c] = pd.to_numeric(t[c], errors="coerce")
-    return t
-
-
-def _figure() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return plots.with_gaps(t, reference)
 
 
 def cmd_plot_gaps(args: argparse.Namespace) -> int:
+    from mrta import plots
+
     _cli()._check_out_suffix(args.out, (".png", ".svg", ".pdf"))
-    t = _compare_table(args.csv)
-    plt = _figure()
-    inst = list(dict.fromkeys(t["instance"]))
-    meths = list(dict.fromkeys(t["method"]))
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(inst) * max(1, len(meths)) / 2), 4.2))
-    width = 0.8 / max(1, len(meths))
-    for k, m in enumerate(meths):
-        g = t[t["method"] == m].groupby("instance")["gap"]
-        mean = g.mean().reindex(inst) * 100
-        lo = (g.mean() - g.min()).reindex(inst) * 100
-        hi = (g.max() - g.mean()).reindex(inst) * 100
-        ax.bar([i + k * width for i in range(len(inst))], mean.fillna(0), width,
-               yerr=[lo.fillna(0), hi.fillna(0)], capsize=2, label=m)
-    ax.set_xticks([i + width * (len(meths) - 1) / 2 for i in range(len(inst))])
-    ax.set_xticklabels(inst, rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel("gap to the best proven bound (%)")
-    ax.set_title("Optimality gap per instance (bars: mean; whiskers: min to max over seeds)")
-    ax.legend(title="method")
-    ax.grid(axis="y", alpha=0.3)
-    fig.savefig(args.out, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    t = _compare_table(args.csv, _reference(args))
+    for note in plots.gaps(t, args.out):
+        print(f"note: {note}", file=sys.stderr)
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 
 def cmd_plot_scaling(args: argparse.Namespace) -> int:
+    from mrta import plots
+
     _cli()._check_out_suffix(args.out, (".png", ".svg", ".pdf"))
-    t = _compare_table(args.csv)
-    plt = _figure()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    for m, g in t.groupby("method", sort=False):
-        by = g.groupby("tasks")
-        a1.plot(by["runtime_s"].mean(), "o-", label=m)
-        a2.plot(by["gap"].mean() * 100, "o-", label=m)
-    a1.set_yscale("log")
-    a1.set_xlabel("tasks")
-    a1.set_ylabel("mean run time (s, log scale)")
-    a1.set_title("What proof costs: run time against size")
-    a2.set_xlabel("tasks")
-    a2.set_ylabel("mean gap to the best proven bound (%)")
-    a2.set_title("How far from optimal")
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-        a.legend(title="method")
-    fig.savefig(args.out, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    t = _compare_table(args.csv, _reference(args))
+    if not t["tasks"].notna().any():
+        raise MrtaError(f"{args.csv}: no row gives its instance's number of tasks")
+    plots.scaling(t, args.out)
     print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+# -- plans: draw, animate, steps ---------------------------------------------------------------
+
+
+def _read_plan(args: argparse.Namespace) -> tuple[Instance, Solution]:
+    """The instance and the solution, checked: an infeasible plan is one line, exit 2."""
+    from mrta.animate import check_plan
+    from mrta.solution import read_solution
+
+    inst = read_instance(args.instance)
+    sol = read_solution(args.solution)
+    check_plan(inst, sol, args.solution)
+    return inst, sol
+
+
+@command
+def _plan_parsers(sub: argparse._SubParsersAction) -> None:
+    """'draw' (its parser is the CLI's: flags added here), 'animate' and 'steps'."""
+    dr = sub.choices["draw"]
+    dr.description = (
+        "Draw the grid with a key (depot: gray with a black frame; tasks: pale amber; blocked "
+        "cells: dark gray) and, with a solution, each robot's path in its own colour-blind-safe "
+        "colour (Okabe-Ito) with arrows for direction, the visit order at each task (1, 2, ... "
+        "per robot), waits (w = steps) and collisions (X, with their time steps). The solution "
+        "is checked first: an infeasible one is refused with its first violation (exit 2; "
+        "'mrta check' lists them all).")
+    dr.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
+                    help="write each cell's serial number (default: on grids up to 400 cells)")
+    dr.set_defaults(func=cmd_draw)
+
+    an = sub.add_parser(
+        "animate", help="a plan as a movie: one frame per time step (GIF, MP4 or HTML)",
+        description="Animate a solution one frame per time step: obstacles, depot and tasks "
+                    "(a task turns gray with its visit order once served), each robot in its "
+                    "own colour-blind-safe colour (Okabe-Ito) with a short trail and its whole "
+                    "route faint, what each robot does, collisions marked where and when they "
+                    "happen, a time counter and the running cost (fixed cost per robot that "
+                    "has left + distance cost per move so far + penalty per collision so "
+                    "far). The solution is checked first: an infeasible one is refused with "
+                    "its first violation (exit 2; 'mrta check' lists them all).",
+        epilog="Formats by --out's suffix: .gif (Pillow), .mp4 (needs ffmpeg on PATH), .html "
+               "(one self-contained page with a slider). A plan longer than --max-frames "
+               "steps is drawn at evenly spaced steps, and the command says so. Example: mrta "
+               "animate instances/paper/li2017-open.toml reports/paper/exact.json --out plan.gif")
+    an.add_argument("instance", help="instance file (TOML)")
+    an.add_argument("solution", help="solution file (JSON)")
+    an.add_argument("--out", required=True, metavar="plan.gif|plan.mp4|plan.html",
+                    help="GIF, MP4 or HTML file")
+    an.add_argument("--fps", type=_cli()._positive_int, default=4,
+                    help="frames (time steps) per second (default 4)")
+    an.add_argument("--max-frames", type=_cli()._positive_int, default=500, metavar="N",
+                    help="at most N frames; a longer plan is drawn at N evenly spaced steps "
+                         "(default 500)")
+    an.add_argument("--dpi", type=_cli()._positive_float, default=80.0,
+                    help="pixels per inch of the frames (default 80)")
+    an.set_defaults(func=cmd_animate)
+
+    st = sub.add_parser(
+        "steps", help="a plan step by step as CSV: robot, t, cell, row, column, event, task",
+        description="Write one CSV row per used robot and time step, from t = 0 at the depot "
+                    "to its return: robot (1-based, in the solution's route order), t, cell "
+                    "(serial number), row and column (0-based), event (start: at the depot at "
+                    "t = 0; move; wait; serve: a service step; return: the step back onto the "
+                    "depot) and task (the task's serial number on the step that arrives at it "
+                    "and on its service steps, else empty). Robots that never leave the depot "
+                    "have no rows. The solution is checked first.")
+    st.add_argument("instance", help="instance file (TOML)")
+    st.add_argument("solution", help="solution file (JSON)")
+    st.add_argument("--out", metavar="steps.csv", help="write here (default: stdout)")
+    st.set_defaults(func=cmd_steps)
+
+
+def cmd_draw(args: argparse.Namespace) -> int:
+    from mrta.draw import draw
+
+    out = check_out(args.out, (".png", ".svg", ".pdf"))
+    if args.solution:
+        inst, sol = _read_plan(args)
+        draw(inst, sol, out, numbers=args.numbers)
+    else:
+        draw(read_instance(args.instance), None, out, numbers=args.numbers)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from mrta import animate
+
+    check_out(args.out, animate.FORMATS)
+    animate.check_writer(args.out)
+    inst, sol = _read_plan(args)
+    horizon = animate.timeline(inst, sol).horizon
+    if horizon > args.max_frames:
+        every = (horizon - 1) / max(1, args.max_frames - 1)
+        print(f"note: the plan has {horizon} time steps, more than --max-frames "
+              f"{args.max_frames}: drawing {args.max_frames} evenly spaced steps (about every "
+              f"{every:.3g}); --max-frames {horizon} draws every step", file=sys.stderr)
+    steps = animate.animate(inst, sol, args.out, fps=args.fps, max_frames=args.max_frames,
+                            dpi=args.dpi)
+    print(f"wrote {args.out}: {len(steps)} frames, t = 0..{horizon - 1}, {args.fps} fps",
+          file=sys.stderr)
+    return 0
+
+
+def cmd_steps(args: argparse.Namespace) -> int:
+    from mrta import animate
+
+    if args.out:
+        check_out(args.out, (".csv",))
+    inst, sol = _read_plan(args)
+    animate.write_steps(animate.timeline(inst, sol), args.out)
+    if args.out:
+        print(f"wrote {args.out}", file=sys.stderr)
     return 0

@@ -158,3 +158,86 @@ def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
     with pytest.raises(MrtaError, match="cannot reach the Dask scheduler"):
         harness.compare([CORRIDOR], ["hga"], [1], tmp_path / "r.csv",
                         scheduler="tcp://127.0.0.1:9", progress=False)
+
+
+# -- reference bounds and method pairs ------------------------------------------------------
+
+OPTIMA = Path(__file__).resolve().parent.parent / "instances" / "optima.csv"
+
+
+def test_instances_optima_csv_reads_as_a_reference_and_bad_ones_are_one_error(tmp_path):
+    ref = harness.read_reference(OPTIMA)
+    assert ref["detour-4x4"] == 140.0 and ref["corridor-3x3"] == 146.4 and len(ref) == 8
+    (tmp_path / "b.csv").write_text("instance,bound,optimum\na,10,\na,12,11\nb,,\n")
+    assert harness.read_reference(tmp_path / "b.csv") == {"a": 12.0}
+    (tmp_path / "x.csv").write_text("name,optimum\na,1\n")
+    with pytest.raises(MrtaError, match="columns 'instance' and 'optimum' or 'bound'"):
+        harness.read_reference(tmp_path / "x.csv")
+    (tmp_path / "y.csv").write_text("instance,optimum\na,many\n")
+    with pytest.raises(MrtaError, match="line 2"):
+        harness.read_reference(tmp_path / "y.csv")
+    with pytest.raises(MrtaError, match="does not exist"):
+        harness.read_reference(tmp_path / "none.csv")
+
+
+def test_without_milp_or_exact_the_reference_gives_the_gaps(tmp_path):
+    out = tmp_path / "r.csv"
+    summary = harness.compare([DETOUR], ["ga"], [1, 2], out, progress=False, reference=OPTIMA)
+    rows = list(read(out).values())
+    assert [float(r["gap"]) for r in rows] == pytest.approx([1 / 141, 1 / 141], abs=1e-6)
+    with open(summary) as f:
+        s = next(csv.DictReader(f))
+    assert float(s["best_bound"]) == 140.0 and float(s["optimal_hit_rate"]) == 0.0
+    assert float(s["mean_gap"]) == pytest.approx(1 / 141, abs=1e-6)  # a fraction, not percent
+    harness.compare([DETOUR], ["ga"], [1, 2], out, progress=False)  # no reference: no bound
+    assert all(r["gap"] == "" for r in read(out).values())
+
+
+def test_a_reference_for_another_instance_of_the_same_name_is_refused(tmp_path):
+    (tmp_path / "ref.csv").write_text("instance,optimum\ndetour-4x4,150\n")
+    with pytest.raises(MrtaError, match="above the cost 141"):
+        harness.compare([DETOUR], ["ga"], [1], tmp_path / "r.csv", progress=False,
+                        reference=tmp_path / "ref.csv")
+
+
+def test_method_pairs_pair_a_deterministic_run_with_every_seed_and_explain_no_p_value(tmp_path):
+    out = tmp_path / "r.csv"
+    harness.compare([DETOUR, CORRIDOR], ["exact", "ga", "hga"], [1, 2, 3], out, progress=False)
+    with open(harness.pairs_path(out)) as f:
+        pairs = {(r["method_a"], r["method_b"]): r for r in csv.DictReader(f)}
+    assert set(pairs) == {("exact", "ga"), ("exact", "hga"), ("ga", "hga")}
+    eg = pairs[("exact", "ga")]
+    assert (eg["instances"], eg["pairs"]) == ("2", "6")  # exact's one run x 3 ga seeds, twice
+    assert (eg["a_lower"], eg["ties"], eg["b_lower"]) == ("3", "3", "0")  # ga misses detour
+    assert eg["p_value"] == "" and "only 3 of 6 pairs differ" in eg["note"]
+    eh = pairs[("exact", "hga")]
+    assert eh["p_value"] == "" and eh["note"] == "all 6 pairs tie: no difference to test"
+
+
+def test_the_wilcoxon_test_runs_on_enough_differing_pairs():
+    from mrta import stats
+
+    a = {"i": {s: 100.0 for s in range(1, 11)}}
+    b = {"i": {s: 100.0 + s for s in range(1, 11)}}
+    row = stats.compare_pair("a", "b", a, b)
+    assert (row["pairs"], row["a_lower"], row["ties"], row["b_lower"]) == (10, 10, 0, 0)
+    assert row["p_value"] == pytest.approx(2 / 2**10) and row["lower_cost"] == "a"
+    assert row["median_diff"] == -5.5
+    b["i"][3] = None  # b found no plan on seed 3
+    row = stats.compare_pair("a", "b", a, b)
+    assert row["a_only_solved"] == 1 and row["pairs"] == 9
+    assert stats.compare_pair("a", "b", a, {"j": {1: 1.0}})["note"] == "no instance run by both"
+
+
+def test_compare_prints_gaps_in_percent_and_the_method_pairs(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "mrta", "compare", str(DETOUR), "--methods",
+                          "ga,hga", "--seeds", "1-6", "--quiet", "--reference", str(OPTIMA),
+                          "--out", str(tmp_path / "r.csv")], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    header, ga_row = out.stdout.splitlines()[:2]
+    assert "mean gap %" in header and "optimal %" in header
+    assert "0.7092" in ga_row  # (141 - 140) / 141 = 0.709 %
+    assert "ga vs hga: 6 pairs on 1 instance; lower cost: ga 0, tie 0, hga 6" in out.stdout
+    assert "Wilcoxon p = 0.031 (hga lower at the 5 % level)" in out.stdout
+    assert (tmp_path / "r.pairs.csv").exists()
