@@ -367,6 +367,8 @@ def animate(instance: Instance, solution: Solution, out: str | Path, *, fps: int
                      fontweight="bold")
     k_all = len(robots)
     offsets = [(i - (k_all - 1) / 2) * min(0.12, 0.5 / max(1, k_all)) for i in range(k_all)]
+    depot_offsets = [(i - (k_all - 1) / 2) * min(0.45, 0.7 / max(1, k_all - 1))
+                     for i in range(k_all)]
     draw.plan_legend(legend_ax, instance, robots, tl, animated=True)
     shown = robots[:STATUS_LINES]
     status = [legend_ax.text(0.0, 0.02 + 0.05 * (len(shown) - 1 - i), "", fontsize=8,
@@ -391,7 +393,10 @@ def animate(instance: Instance, solution: Solution, out: str | Path, *, fps: int
         xy = []
         for i, (cell, trail) in enumerate(zip(f.cells, f.trails, strict=True)):
             r, c = divmod(cell, w)
-            xy.append((c + offsets[i], r + offsets[i]))
+            if cell == instance.depot:  # side by side in the depot, where any number wait
+                xy.append((c + depot_offsets[i], r + 0.15 * (i % 2) - 0.075))
+            else:
+                xy.append((c + offsets[i], r + offsets[i]))
             rc = np.array([divmod(x, w) for x in trail], dtype=float)
             trails[i].set_data(rc[:, 1] + offsets[i], rc[:, 0] + offsets[i])
             labels[i].set_position(xy[-1])
