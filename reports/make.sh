@@ -4,23 +4,36 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 R=reports
 
-# 1. The paper's 30-run table, for the paper's GA and the hybrid GA
+# 1. The paper's 30-run table, for the paper's GA and the hybrid GA, and the proven optimum
+#    drawn, animated (one frame per time step) and listed step by step
 mkdir -p $R/paper
+mrta solve instances/paper/li2017-open.toml --method exact --out $R/paper/exact.json \
+  > $R/paper/exact.txt
+# the proven optimum as a reference table (columns instance, optimum) for the convergence plots
+python -c 'import json, sys; d = json.load(open(sys.argv[1])); assert d["status"] == "optimal"
+print("instance,optimum,proven_by"); print(d["instance"], d["objective"], d["method"], sep=",")' \
+  $R/paper/exact.json > $R/paper/optimum.csv
 for m in ga hga; do
   mrta runs instances/paper/li2017-open.toml --method $m --runs 30 --quiet \
     --out $R/paper/$m-runs.csv > $R/paper/$m-runs.txt
-  mrta plot convergence $R/paper/$m-runs.csv --out $R/paper/$m-convergence.png
+  mrta plot convergence $R/paper/$m-runs.csv --reference $R/paper/optimum.csv \
+    --out $R/paper/$m-convergence.png
 done
-mrta solve instances/paper/li2017-open.toml --method exact --out $R/paper/exact.json \
-  > $R/paper/exact.txt
 mrta draw instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper/exact.png
+mrta animate instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper/exact.gif
+mrta steps instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper/exact-steps.csv
 python $R/paper_table.py $R/paper > $R/paper/table.md
 
-# 2. The small instances: MILP and exact (proofs) against ga and hga, with gaps
+# 2. The small instances: MILP and exact (proofs) against ga and hga, with gaps (checked
+#    against the exhaustive optima in instances/optima.csv) and method pairs; the corridor's
+#    optimum, whose robots collide, drawn and animated
 rm -rf $R/small && mkdir -p $R/small
 mrta compare instances/small/*.toml --methods milp,exact,ga,hga --seeds 1-10 --quiet \
-  --out $R/small/results.csv > $R/small/summary.txt
-mrta plot gaps $R/small/results.csv --out $R/small/gaps.png
+  --reference instances/optima.csv --out $R/small/results.csv > $R/small/summary.txt
+mrta plot gaps $R/small/results.csv --reference instances/optima.csv --out $R/small/gaps.png
+corridor=$(ls $R/small/results.solutions/corridor-3x3.exact.*.json)
+mrta draw instances/small/corridor-3x3.toml "$corridor" --out $R/small/corridor-3x3.png
+mrta animate instances/small/corridor-3x3.toml "$corridor" --fps 2 --out $R/small/corridor-3x3.gif
 
 # 3. Scaling: generated instances of growing size, exact and milp against the GAs
 rm -rf $R/scaling && mkdir -p $R/scaling/instances
