@@ -8,7 +8,8 @@ solved, the median cost difference, and the two-sided Wilcoxon signed-rank test 
 differences (scipy.stats.wilcoxon; tied pairs are dropped from the test, as in Wilcoxon's
 original procedure, and counted as ties). With fewer than :data:`MIN_DIFFERING` pairs that
 differ the test cannot reach 5 % and the p-value is left empty, with the reason in ``note``.
-The p-values are not corrected for multiple comparisons.
+The p-values are not corrected for multiple comparisons, and a deterministic method's one run
+counted once per seed of the other makes the test treat the seeds' spread as the only noise.
 """
 
 from __future__ import annotations
