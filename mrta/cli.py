@@ -159,20 +159,6 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# -- draw ------------------------------------------------------------------------------
-
-
-def cmd_draw(args: argparse.Namespace) -> int:
-    from mrta.draw import draw
-
-    inst = read_instance(args.instance)
-    sol = read_solution(args.solution) if args.solution else None
-    _check_out_suffix(args.out, (".png", ".svg", ".pdf"))
-    draw(inst, sol, args.out)
-    print(f"wrote {args.out}", file=sys.stderr)
-    return EXIT_OK
-
-
 def _check_out_suffix(out: str, allowed: tuple[str, ...]) -> None:
     if Path(out).suffix.lower() not in allowed:
         raise UsageError(f"--out {out}: expected a file ending in {', '.join(allowed)}")
@@ -241,15 +227,6 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--name", help="instance name (default describes the arguments)")
     gen.add_argument("--out", metavar="FILE.toml", help="write here (default: stdout)")
     gen.set_defaults(func=cmd_generate)
-
-    dr = sub.add_parser("draw", help="draw an instance and optionally a solution's paths",
-                        description="Draw the grid (blocked cells gray, depot red, tasks blue, "
-                                    "as in the paper's Figure 1) and, with a solution, each "
-                                    "robot's path in its own colour with collisions marked.")
-    dr.add_argument("instance", help="instance file (TOML)")
-    dr.add_argument("solution", nargs="?", help="solution file (JSON), optional")
-    dr.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
-    dr.set_defaults(func=cmd_draw)
 
     for register in EXTRA_COMMANDS:
         register(sub)

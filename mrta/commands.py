@@ -635,15 +635,18 @@ def _read_plan(args: argparse.Namespace) -> tuple[Instance, Solution]:
 
 @command
 def _plan_parsers(sub: argparse._SubParsersAction) -> None:
-    """'draw' (its parser is the CLI's: flags added here), 'animate' and 'steps'."""
-    dr = sub.choices["draw"]
-    dr.description = (
+    """'draw', 'animate' and 'steps'."""
+    dr = sub.add_parser("draw", help="draw an instance and optionally a solution's paths",
+                        description=(
         "Draw the grid with a key (depot: gray with a black frame; tasks: pale amber; blocked "
         "cells: dark gray) and, with a solution, each robot's path in its own colour-blind-safe "
         "colour (Okabe-Ito) with arrows for direction, the visit order at each task (1, 2, ... "
         "per robot), waits (w = steps) and collisions (X, with their time steps). The solution "
         "is checked first: an infeasible one is refused with its first violation (exit 2; "
-        "'mrta check' lists them all).")
+        "'mrta check' lists them all)."))
+    dr.add_argument("instance", help="instance file (TOML)")
+    dr.add_argument("solution", nargs="?", help="solution file (JSON), optional")
+    dr.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
     dr.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
                     help="write each cell's serial number (default: on grids up to 400 cells)")
     dr.set_defaults(func=cmd_draw)
