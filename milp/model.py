@@ -148,8 +148,9 @@ class ModelSize:
         return (SECONDS_PER_NONZERO["build"] + SECONDS_PER_NONZERO[backend]) * self.nonzeros
 
     def overrun_seconds(self, backend: str) -> float:
-        """Seconds HiGHS runs past its time limit on this model (its presolve does not watch
-        the clock, and cvxpy sets HiGHS up after handing it the limit)."""
+        """Seconds HiGHS runs past its time limit on this model, growing with its size: its
+        presolve does not watch the clock everywhere, and cvxpy sets HiGHS up after handing
+        it the limit. (Its root cut rounds add up to ~2 s more, whatever the size.)"""
         return SECONDS_PER_NONZERO["overrun " + backend] * self.nonzeros
 
     def describe(self, backend: str) -> str:

@@ -53,6 +53,14 @@ from mrta.validate import certify, validate
 DEFAULT_TIME_LIMIT = 60.0
 MEMORY_SHARE = 0.5  # of the machine's physical memory: the default ``max_memory``
 HEADROOM_S = 0.25  # kept back from HiGHS for extracting and checking its answer
+# HiGHS' root cut rounds run up to ~2 s past its limit whatever the model's size: this much
+# (at most a tenth of the time limit) is kept back from HiGHS on top of the size-dependent
+# overrun (ModelSize.overrun_seconds)
+ROOT_OVERRUN_S = 1.0
+# HiGHS' presolve rules "probing" (2**15) and "enumeration" (2**16) do not watch the clock:
+# on li2017-open's model (0.8 million nonzeros) either one alone runs 13 s past a 3 s limit,
+# with both off HiGHS stops within 0.3 s of it. They are switched off when a limit is set.
+CLOCKLESS_PRESOLVE = (1 << 15) | (1 << 16)
 
 
 def default_max_memory() -> float:
@@ -194,8 +202,9 @@ def solve(instance: Instance, *, seed: int | None = None,
     start = None
     if backend == "highspy" and run.best is not None:
         start = start_vector(model, run.best)
-    # HiGHS' presolve runs past its limit: stop its clock that much before the deadline
-    highs_deadline = None if deadline is None else deadline - size.overrun_seconds(backend)
+    # HiGHS runs past its limit: stop its clock that much before the deadline
+    highs_deadline = None if deadline is None or time_limit is None else (
+        deadline - size.overrun_seconds(backend) - min(ROOT_OVERRUN_S, 0.1 * time_limit))
     raw = solve_model(model, backend=backend, deadline=highs_deadline, gap=gap,
                       threads=threads, log=log, start=start)
     run.stats.update({"build_s": round(model.build_seconds, 4), **model.stats,
@@ -410,6 +419,7 @@ def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: f
             opts: dict[str, Any] = {"mip_rel_gap": gap}
             if limit is not None:
                 opts["time_limit"] = limit
+                opts["presolve_rule_off"] = CLOCKLESS_PRESOLVE
             if threads is not None:
                 opts["threads"] = int(threads)
             t1 = time.perf_counter()
@@ -494,6 +504,7 @@ def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline:
                 "compile_s": round(compile_s, 4)}
     if limit is not None:
         h.setOptionValue("time_limit", limit)
+        h.setOptionValue("presolve_rule_off", CLOCKLESS_PRESOLVE)
     t1 = time.perf_counter()
     h.run()
     solve_s = time.perf_counter() - t1
