@@ -3,9 +3,9 @@
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
 
 For random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1, with 8 to 16 tasks
-(seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks): status, cost,
-bound, gap, iterations, MILP calls and seconds, then the largest task count proven optimal
-within the time limit on each map.
+(seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks): status, proof
+(how an optimum is proven), cost, bound, gap, iterations, MILP calls and seconds, then the
+largest task count proven optimal within the time limit on each map.
 """
 
 from __future__ import annotations
@@ -44,11 +44,11 @@ def main() -> None:
                 largest[name] = max(largest.get(name, 0), n)
             print(f"  {name} {n} tasks: {sol.status} {sol.objective} bound {sol.bound} "
                   f"({seconds:.1f} s)", file=sys.stderr, flush=True)
-            rows.append([name, n, str(sol.status), sol.objective, sol.bound,
+            rows.append([name, n, str(sol.status), sol.proof, sol.objective, sol.bound,
                          None if sol.gap is None else f"{100 * sol.gap:.2f}%",
                          sol.robots_used, sol.collisions, sol.stats.get("iterations"),
                          sol.stats.get("milp_calls"), round(seconds, 2)])
-    print_table(["map", "tasks", "status", "cost", "bound", "gap", "robots", "collisions",
+    print_table(["map", "tasks", "status", "proof", "cost", "bound", "gap", "robots", "collisions",
                  "iterations", "milp calls", "seconds"], rows)
     for name in MAPS:
         print(f"{name}: largest task count proven optimal within {args.time_limit:g} s: "
