@@ -170,6 +170,11 @@ def solve(instance: Instance, *, seed: int | None = None,
     cost = run.cost
     if robots is None and run.best is not None and cost is not None and opts.robot_upper_bound:
         robots = max(robots_upper_bound(inst, cost), run.best.robots_used or 1)
+    # HiGHS' bound holds for every plan only if every plan that could beat the incumbent fits
+    # the model's robot copies (a caller's ``robots`` may be fewer)
+    copies = inst.robots if robots is None else robots
+    complete = copies >= inst.robots or (
+        cost is not None and copies >= robots_upper_bound(inst, cost))
     # cvxpy cannot hand HiGHS a MIP start, so there HiGHS is asked for a solution strictly
     # better than the incumbent (by its relative gap): "infeasible" then proves the incumbent
     # optimal. highspy gets the incumbent as its start and a cutoff just above it.
@@ -200,7 +205,8 @@ def solve(instance: Instance, *, seed: int | None = None,
         return run.give_up("the time limit ran out while building the model; HiGHS was not "
                            "run (a longer --time-limit, or --method exact)", floor)
     start = None
-    if backend == "highspy" and run.best is not None:
+    if backend == "highspy" and run.best is not None and run.best.robots_used is not None \
+            and run.best.robots_used <= model.robots:
         start = start_vector(model, run.best)
     # HiGHS runs past its limit: stop its clock that much before the deadline
     highs_deadline = None if deadline is None or time_limit is None else (
@@ -224,6 +230,11 @@ def solve(instance: Instance, *, seed: int | None = None,
             # needs: the plan is worth its validated cost, HiGHS' bound still holds
             run.stats["model_objective"] = claimed
         run.offer(found)
+    if not complete:  # a proof about fewer robots than a better plan may need
+        run.stats["message"] = (f"the model has {copies} robot copies, fewer than a better "
+                                "plan may use: HiGHS' bound is not a bound on every plan")
+        status = Status.FEASIBLE if status.has_solution else Status.NO_SOLUTION
+        dual = None
     if status == Status.INFEASIBLE:
         if cut is None:
             if run.best is not None:

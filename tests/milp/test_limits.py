@@ -208,3 +208,14 @@ def test_bad_values_are_one_clear_error(small):
 def test_the_default_memory_limit_is_a_share_of_the_machine():
     gb = milp.solver.default_max_memory()
     assert 0 < gb < 1 << 20
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "highspy"])
+def test_fewer_robot_copies_than_a_better_plan_may_need_prove_nothing(small, backend):
+    """corridor-3x3 needs 2 robots; a model of 1 copy is infeasible, which proves nothing
+    about plans with 2: the incumbent, feasible, with the routing bound."""
+    inst = small["corridor-3x3"]
+    sol = milp.solve(inst, robots=1, backend=backend)
+    assert sol.status == Status.FEASIBLE and sol.proof is None
+    assert sol.bound < sol.objective and "robot copies" in sol.stats["message"]
+    assert milp.solve(inst, robots=2, backend=backend).status == Status.OPTIMAL
