@@ -142,9 +142,10 @@ def solve(instance: Instance, *, seed: int | None = None, time_limit: float | No
     bound = min(bound, best_cost)
     status, proof = Status.FEASIBLE, None
     if best_cost - bound <= TOL * max(1.0, best_cost):
-        status = Status.OPTIMAL
-        meets_floor = best_cost <= floor + TOL * max(1.0, floor)
-        proof = "routing bound" if meets_floor else "decomposition"
+        # the enumeration's argument, also when its first partition (the routing relaxation's
+        # optimum) already settles it: stats["meets_routing_bound"] says which
+        status, proof = Status.OPTIMAL, "decomposition"
+        stats["meets_routing_bound"] = bool(best_cost <= floor + TOL * max(1.0, floor))
     best.status, best.bound, best.runtime_s, best.stats = status, bound, runtime, stats
     best.method, best.proof = "exact", proof
     return best

@@ -147,7 +147,8 @@ def test_a_task_reached_only_through_the_depot_gets_a_route_of_its_own():
     inst = from_toml(GATE)
     sol = exact.solve(inst)
     assert sol.status == Status.OPTIMAL and sol.objective == 140
-    assert sol.proof == "routing bound" and mrta.validate(inst, sol).feasible
+    assert sol.proof == "decomposition" and sol.stats["meets_routing_bound"]
+    assert mrta.validate(inst, sol).feasible
 
 
 def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
@@ -216,9 +217,11 @@ def test_a_master_that_fails_gives_feasible_with_the_bound_so_far(small, monkeyp
 
 
 def test_the_proof_is_recorded(paper, small):
-    assert exact.solve(paper).proof == "routing bound"  # the planner meets the relaxation
+    on_paper = exact.solve(paper)  # the planner meets the routing relaxation at once
+    assert on_paper.proof == "decomposition" and on_paper.stats["meets_routing_bound"]
     sol = exact.solve(small["corridor-3x3"])
     assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
+    assert not sol.stats["meets_routing_bound"]
 
 
 def test_the_fallback_says_so_in_its_message():
