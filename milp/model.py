@@ -155,8 +155,9 @@ class ModelSize:
 
     def describe(self, backend: str) -> str:
         gib = self.memory_bytes(backend) / 2**30
+        copies = "copy" if self.robots == 1 else "copies"
         return (f"{self.columns:,} columns, {self.nonzeros:,} nonzeros ({self.robots} robot "
-                f"copies over {self.horizon} steps), about {gib:.1f} GB to build and pass to "
+                f"{copies} over {self.horizon} steps), about {gib:.1f} GB to build and pass to "
                 f"HiGHS through {backend}")
 
 
