@@ -30,6 +30,8 @@ from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
+PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
+
 
 def hga_params() -> GAParams:
     """The hybrid GA's defaults: a smaller population, since each individual is locally optimal."""
@@ -86,13 +88,15 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     book = evaluate.paper.book
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
+    # the paths must end in time too: the planner stops re-planning at this deadline, leaving
+    # a little of the budget for checking the plan
+    end = None if time_limit is None else t0 + PLANNING_END * time_limit
     for cand in pool:
-        if time_limit is not None and best is not None \
-                and time.perf_counter() - t0 + last > time_limit:
+        if end is not None and best is not None and time.perf_counter() + last > end:
             break
         started = time.perf_counter()
         routes = [list(r) for r in cand.routes]
-        sol = planned_solution(instance, routes, "hga", book)
+        sol = planned_solution(instance, routes, "hga", book, deadline=end)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         cost = float(sol.objective or 0)
         if best is None or cost < best[0] - 1e-9:

@@ -11,6 +11,7 @@ one robot given the others, so re-planning a robot never raises the total cost.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -222,10 +223,16 @@ def _trace(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: in
 
 
 def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
-             paths: Sequence[Sequence[int]] | None = None, rounds: int = 3) -> list[list[int]]:
+             paths: Sequence[Sequence[int]] | None = None, rounds: int = 3,
+             deadline: float | None = None) -> list[list[int]]:
     """Paths for all routes (task cells in order): start from ``paths`` (or plan robot by robot
-    against those already planned), then re-plan each robot against all others while the
-    total cost (moves and collisions) falls."""
+    against those already planned), then re-plan each robot against all others, the most
+    colliding first, while the total cost (moves and collisions) falls.
+
+    With ``deadline`` (a ``time.perf_counter`` value), a re-planning starts only while the
+    previous one's duration still fits before it: the paths so far are returned (every path
+    is always complete; collisions left are counted by the validator, not hidden).
+    """
     current: list[list[int]] = [list(p) for p in paths] if paths is not None else []
     if paths is None:
         for r in routes:
@@ -233,22 +240,37 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
     best = joint_cost(inst, current)
     point = {c: k for k, c in enumerate(inst.tasks, start=1)}
     shortest = [route_moves(inst.paths.matrix, [point[c] for c in r]) for r in routes]
+    last = 0.0  # seconds the previous re-planning took
     for _ in range(rounds):
         improved = False
-        for k, r in enumerate(routes):
-            rest = current[:k] + current[k + 1 :]
-            res = Reservations.of(inst, rest)
+        hits = collisions_per_robot(inst, current)
+        for k in sorted(range(len(routes)), key=lambda k: -hits[k]):
             moves = int(np.count_nonzero(np.diff(np.asarray(current[k]))))
-            if moves == shortest[k] and own_collisions(inst, current[k], res) == 0:
+            if moves == shortest[k] and hits[k] == 0:
                 continue  # nothing to gain: shortest moves, nobody hit
-            trial = plan_route(inst, r, res)
+            if deadline is not None and time.perf_counter() + last > deadline:
+                return current
+            started = time.perf_counter()
+            rest = current[:k] + current[k + 1 :]
+            trial = plan_route(inst, routes[k], Reservations.of(inst, rest))
             candidate = [*current[:k], trial, *current[k + 1:]]
             c = joint_cost(inst, candidate)
             if c < best - 1e-9:
                 current, best, improved = candidate, c, True
+                hits = collisions_per_robot(inst, current)
+            last = time.perf_counter() - started
         if not improved or total_collisions(inst, current) == 0:
             break
     return current
+
+
+def collisions_per_robot(inst: Instance, paths: Sequence[Sequence[int]]) -> list[int]:
+    """Each robot's collisions with all the others (one reservation table for all: a robot's
+    own cells count once each against it, its own moves never cross themselves)."""
+    everyone = Reservations.of(inst, paths)
+    own = (lambda p: sum(c != inst.depot for c in p)) if inst.vertex_conflicts else (
+        lambda p: 0)
+    return [own_collisions(inst, p, everyone) - own(p) for p in paths]
 
 
 def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) -> int:
@@ -279,13 +301,14 @@ def total_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
 
 
 def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
-                     book: PathBook | None = None) -> Solution:
+                     book: PathBook | None = None, deadline: float | None = None) -> Solution:
     """Routes (task points 1..n, in order) along shortest legs, re-planned by the space-time
-    planner where those legs collide; checked by the validator (objective = its cost)."""
+    planner where those legs collide (until ``deadline``, a ``time.perf_counter`` value, if
+    given); checked by the validator (objective = its cost)."""
     book = book or PathBook(inst)
     cells = [[inst.tasks[j - 1] for j in r] for r in routes]
     paths = [book.path(r) for r in routes]
     if total_collisions(inst, paths):
-        paths = plan_all(inst, cells, paths)
+        paths = plan_all(inst, cells, paths, deadline=deadline)
     return certify(inst, Solution(inst.name, method, Status.FEASIBLE, [
         Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))

@@ -9,15 +9,12 @@ same way for every peer:
    from the call, so building the model counts); the paths get the rest;
 2. the routes' cell paths: shortest legs first (checked by the validator: a plan exists from
    here on), then the robots in collision, most collisions first, are re-planned one at a
-   time by the core's exact single-robot space-time planner (:func:`mrta.planner.plan_route`)
-   against all the others, in up to ``PLAN_ROUNDS`` passes, until none collides or the
-   deadline comes (a re-planning is started only when the previous one's duration still fits);
+   time against all the others by the core's :func:`mrta.planner.plan_all`, until none
+   collides or the deadline comes (a re-planning is started only when the previous one's
+   duration still fits);
 3. the validator certifies the final plan (status ``feasible``, never ``optimal``: a peer
    proves nothing).
 
-:func:`mrta.planner.planned_solution` does step 2 without a deadline; on the 400-task
-warehouse instance of ``benchmarks/compare_peers.py`` it takes 17 s, more than a 10 s budget, hence
-the loop with a deadline here (docs/peers.md).
 """
 
 from __future__ import annotations
@@ -35,7 +32,7 @@ import numpy as np
 from mrta.errors import MrtaError
 from mrta.export import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.instance import Instance
-from mrta.planner import Reservations, joint_cost, own_collisions, plan_route
+from mrta.planner import plan_all
 from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
 from mrta.solution import Route, Solution, Status
@@ -43,7 +40,6 @@ from mrta.validate import certify
 
 DEFAULT_TIME_LIMIT = 10.0  # seconds, when the caller gives none
 ROUTING_SHARE = 0.75  # of the budget for the routing search; the paths get the rest
-PLAN_ROUNDS = 3  # passes over the robots in collision
 
 
 def require(module: str, method: str) -> ModuleType:
@@ -193,13 +189,13 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
                              robots=legs.robots_used, collisions=legs.collisions,
                              plan=lambda: legs))
     started = time.perf_counter()
-    paths, replanned, complete = repair(instance, [list(r.tasks) for r in legs.routes],
-                                        [list(r.path) for r in legs.routes], budget.deadline)
+    paths = plan_all(instance, [list(r.tasks) for r in legs.routes],
+                     [list(r.path) for r in legs.routes], deadline=budget.deadline)
+    replanned = sum(list(p) != list(r.path) for p, r in zip(paths, legs.routes, strict=True))
     sol = certify(instance, Solution(
         instance.name, method, Status.FEASIBLE,
         [Route(r.tasks, tuple(p)) for r, p in zip(legs.routes, paths, strict=True)], seed=seed))
-    stats.update(planning_s=time.perf_counter() - started, replanned=replanned,
-                 planner_complete=complete)
+    stats.update(planning_s=time.perf_counter() - started, replanned=replanned)
     sol.stats = stats
     sol.runtime_s = budget.elapsed()
     if on_progress is not None and replanned:
@@ -207,45 +203,3 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
                              robots=sol.robots_used, collisions=sol.collisions,
                              plan=lambda: sol))
     return sol
-
-
-def repair(instance: Instance, tasks: list[list[int]], paths: list[list[int]],
-           deadline: float) -> tuple[list[list[int]], int, bool]:
-    """Re-plan the robots in collision, most collisions first, each against all the others,
-    keeping a new path when the total cost (moves and collisions) falls.
-
-    ``tasks`` are each robot's task cells in order and ``paths`` its current cells. Returns
-    the paths, how many re-plannings ran, and whether it ended before the deadline.
-    """
-    best = joint_cost(instance, paths)
-    replanned, last = 0, 0.0
-    for _ in range(PLAN_ROUNDS):
-        count = collisions_per_robot(instance, paths)
-        colliding = sorted((k for k in range(len(paths)) if count[k]), key=lambda k: -count[k])
-        if not colliding:
-            return paths, replanned, True
-        improved = False
-        for k in colliding:
-            if time.perf_counter() + last > deadline:
-                return paths, replanned, False
-            started = time.perf_counter()
-            rest = paths[:k] + paths[k + 1:]
-            trial = plan_route(instance, tasks[k], Reservations.of(instance, rest))
-            replanned += 1
-            candidate = [*paths[:k], trial, *paths[k + 1:]]
-            cost = joint_cost(instance, candidate)
-            if cost < best - 1e-9:
-                paths, best, improved = candidate, cost, True
-            last = time.perf_counter() - started
-        if not improved:
-            break
-    return paths, replanned, True
-
-
-def collisions_per_robot(instance: Instance, paths: list[list[int]]) -> list[int]:
-    """Each robot's collisions with all the others (one reservation table for all: a robot's
-    own cells count once each against it, its own moves never cross themselves)."""
-    everyone = Reservations.of(instance, paths)
-    depot = instance.depot
-    return [own_collisions(instance, p, everyone)
-            - (sum(c != depot for c in p) if instance.vertex_conflicts else 0) for p in paths]

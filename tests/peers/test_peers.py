@@ -70,7 +70,7 @@ def test_both_peers_come_within_half_a_percent_of_pyvrps_own_ten_second_routing(
                                                             reference.cost())
         assert wall <= 1.1 * 10 + 1
         for key in ("routing_cost", "routing_s", "first_feasible_s", "planning_s",
-                    "legs_collisions", "replanned", "planner_complete", "cost_scale"):
+                    "legs_collisions", "replanned", "cost_scale"):
             assert key in sol.stats, (name, key)
         assert sol.stats["first_feasible_s"] <= sol.stats["routing_s"]
 
