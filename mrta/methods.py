@@ -344,7 +344,9 @@ register(Method(
     "(sub-problem), no-good cuts; proves optima up to 16 tasks",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
     claims="optimal (proof: decomposition), else feasible with a bound",
-    options=(_THREADS, _LOG)))
+    options=(_THREADS, _LOG,
+             Option("bound_only", bool, False, "only the proven lower bound (the gap "
+                    "denominator for sweeps), no plan search beyond what the bound needs"))))
 register(Method(
     "pyvrp", "peers.pyvrp_peer:solve",
     "peer: PyVRP (iterated local search, 0.14) on the routing relaxation, then mrta's "
