@@ -155,17 +155,18 @@ class ResultLog:
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
-        """Hold ``OUT.lock`` for the sweep: a second sweep on the same table stops at once
-        (two writers would run the same keys twice)."""
-        lock = self.path.with_name(self.path.name + ".lock")
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        """Hold a lock on the sweep's solutions folder (``OUT.solutions/``, which every sweep
+        has): a second sweep on the same table stops at once (two writers would run the same
+        keys twice). The lock goes with its holder, however it ends."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.folder, os.O_RDONLY)
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 raise MrtaError(f"{self.path}: another mrta compare is writing this table "
-                                f"(it holds {lock.name}); wait for it to end or choose "
-                                "another --out") from None
+                                f"(it holds {self.folder.name}/); wait for it to end or "
+                                "choose another --out") from None
             yield
         finally:
             os.close(fd)  # closing releases the lock

@@ -276,7 +276,7 @@ def test_a_second_compare_on_the_same_table_stops_with_one_line(tmp_path):
         out = mrta("compare", PAPER, "--methods", "ga", "--seeds", "1", "--generations", "2",
                    "--out", tmp_path / "r.csv")
     assert out.returncode == 2 and "another mrta compare is writing this table" in out.stderr
-    assert not (tmp_path / "r.csv").exists()
+    assert not (tmp_path / "r.csv").exists()  # refused before any run
     out = mrta("compare", PAPER, "--methods", "ga", "--seeds", "1", "--generations", "2",
                "--quiet", "--out", tmp_path / "r.csv")
     assert out.returncode == 0, out.stderr  # the lock went with its holder
