@@ -19,9 +19,10 @@ from mrta.validate import Report, Violation, validate
 __version__ = "0.2.0"
 
 
-def solve(instance: Instance | str | Path, method: str = "hga", *, seed: int = 1,
+def solve(instance: Instance | str | Path, method: str | None = None, *, seed: int = 1,
           time_limit: float | None = None, **options: Any) -> Solution:
-    """Solve an instance (or an instance file) with one method; returns a checked Solution.
+    """Solve an instance (or an instance file) with one method (default: the registry's
+    default, hga); returns a checked Solution.
 
     ``time_limit`` None means the method's default budget (``mrta methods`` lists them);
     ``options`` are the method's options (``generations=200``, ``gap=0.01``, ``prune=False``),
@@ -31,7 +32,8 @@ def solve(instance: Instance | str | Path, method: str = "hga", *, seed: int = 1
     from mrta import methods
 
     inst = instance if isinstance(instance, Instance) else read_instance(instance)
-    return methods.run(method, inst, seed=seed, time_limit=time_limit, **options)
+    return methods.run(method or methods.DEFAULT_METHOD, inst, seed=seed, time_limit=time_limit,
+                       **options)
 
 
 def compare(instances: list[str | Path], methods: list[str], seeds: list[int], out: str | Path,

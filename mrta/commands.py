@@ -512,8 +512,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     pairs = harness.pairs_path(out)
     print_pairs(pd.read_csv(pairs, keep_default_na=False, na_values=[""]))
     if pd.read_csv(out)["gap"].isna().all():
-        print("note: no instance has a proven bound, so every gap is empty; add milp or exact to "
-              "--methods, or give --reference FILE (e.g. instances/optima.csv)", file=sys.stderr)
+        print("note: no instance has a proven bound, so every gap is empty; add "
+              f"{methods.provers()} to --methods, or give --reference FILE (e.g. "
+              "instances/optima.csv)", file=sys.stderr)
     print(f"wrote {out}, {summary} and {pairs}", file=sys.stderr)
     return 0
 

@@ -148,6 +148,7 @@ class Method:
     progress: bool = False  # accepts on_progress(mrta.progress.Progress)
     progress_unit: str = "step"
     claims: str = "feasible"  # what status it can claim, for people
+    proves: bool = False  # can end optimal, or with a proven bound (the gap's denominator)
     requires: tuple[str, ...] = ()  # modules it imports, checked before it runs
     extra: str | None = None  # the optional extra that installs them
     budget: str = ""  # what bounds a run when no time limit is given, for people
@@ -252,6 +253,11 @@ def run(name: str, instance: Instance, *, seed: int = 1, time_limit: float | Non
     return get(name).run(instance, seed=seed, time_limit=time_limit, **options)
 
 
+def provers() -> str:
+    """The methods that prove bounds, for hints: 'milp or exact'."""
+    return " or ".join(m.name for m in METHODS.values() if m.proves) or "a method that proves"
+
+
 def all_options() -> dict[str, list[tuple[Method, Option]]]:
     """Every option name across the methods, with the methods that declare it."""
     out: dict[str, list[tuple[Method, Option]]] = {}
@@ -315,7 +321,7 @@ register(Method(
     "milp", "milp:solve",
     "the paper's integer programme (1)-(15), time-expanded, solved by HiGHS",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
-    claims="optimal (proof: solver or routing bound), else feasible with a bound",
+    claims="optimal (proof: solver or routing bound), else feasible with a bound", proves=True,
     options=(
         Option("gap", float, 1e-6, "relative gap at which HiGHS stops and calls the result "
                "optimal", gap_range, metavar="G"),
@@ -343,7 +349,7 @@ register(Method(
     "decomposition: routing relaxation (master), collision-aware paths and a restricted MILP "
     "(sub-problem), no-good cuts; proves optima up to 16 tasks",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
-    claims="optimal (proof: decomposition), else feasible with a bound",
+    claims="optimal (proof: decomposition), else feasible with a bound", proves=True,
     options=(_THREADS, _LOG,
              Option("bound_only", bool, False, "only the proven lower bound (the gap "
                     "denominator for sweeps), no plan search beyond what the bound needs"))))

@@ -198,9 +198,11 @@ def gaps(table: Any, out: str | Path) -> list[str]:
     _save(fig, out)
     notes = []
     if table["gap"].isna().all():
-        notes.append("no instance has a proven bound, so no gap is known; add milp or exact to "
-                     "the sweep, or give --reference FILE (a CSV with instance and optimum or "
-                     "bound, such as instances/optima.csv)")
+        from mrta import methods
+
+        notes.append("no instance has a proven bound, so no gap is known; add "
+                     f"{methods.provers()} to the sweep, or give --reference FILE (a CSV with "
+                     "instance and optimum or bound, such as instances/optima.csv)")
     return notes
 
 
