@@ -171,6 +171,11 @@ class ProgressBar:
             self.bar.close()
 
 
+def show_progress(args: argparse.Namespace) -> bool:
+    """Progress bars only on a terminal, and not with --quiet (logs get no carriage returns)."""
+    return not args.quiet and sys.stderr.isatty()
+
+
 def summary_lines(sol: Solution, inst: Instance | None = None) -> list[str]:
     def fmt(x: float | None) -> str:
         return "-" if x is None else f"{x:g}"
@@ -235,7 +240,8 @@ def _solve_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="SOLUTION.json",
                    help="write the solution here (default: <instance>.<method>.json in the "
                         "current folder)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
     add_method_options(p)
     p.set_defaults(func=cmd_solve)
 
@@ -252,7 +258,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     bar = None
     if method.progress:
         total = opts.get("generations", method.defaults().get("generations"))
-        bar = ProgressBar(method, total, f"{method.name} {inst.name}", not args.quiet)
+        bar = ProgressBar(method, total, f"{method.name} {inst.name}", show_progress(args))
     seed = "" if method.deterministic else f", seed {args.seed}"
     t0 = time.perf_counter()
     try:
@@ -319,7 +325,8 @@ def _runs_parser(sub: argparse._SubParsersAction) -> None:
                    help="number of runs (default 30, the paper's)")
     p.add_argument("--first-seed", type=int, default=1, help="seed of the first run (default 1)")
     p.add_argument("--out", metavar="runs.csv", help="write one row per run here")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
     add_method_options(p)
     p.set_defaults(func=cmd_runs)
 
@@ -346,8 +353,8 @@ def cmd_runs(args: argparse.Namespace) -> int:
     inst = read_instance(args.instance)
     rows = []
     seeds = range(args.first_seed, args.first_seed + args.runs)
-    for seed in tqdm(seeds, desc=f"{args.method} {inst.name}", unit="run", disable=args.quiet,
-                     file=sys.stderr, leave=False):
+    for seed in tqdm(seeds, desc=f"{args.method} {inst.name}", unit="run",
+                     disable=not show_progress(args), file=sys.stderr, leave=False):
         sol = method.run(inst, seed=seed, time_limit=args.time_limit, **opts)
         rows.append(solution_row(sol, history=json.dumps([round(b, 6) for b, _ in sol.history]),
                                  history_mean=json.dumps([round(m, 6) for _, m in sol.history])))
@@ -480,7 +487,8 @@ def _compare_parser(sub: argparse._SubParsersAction) -> None:
                    help="send the runs to this Dask scheduler instead (needs mrta[dist])")
     p.add_argument("--out", required=True, metavar="results.csv", help="the result table")
     add_reference_option(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
     p.set_defaults(func=cmd_compare)
 
 
@@ -503,7 +511,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         summary = harness.compare(args.instances, names, seeds, out, time_limit=args.time_limit,
                                   jobs=args.jobs, scheduler=args.scheduler, params=params,
-                                  progress=not args.quiet, reference=reference)
+                                  progress=show_progress(args), reference=reference)
     except KeyboardInterrupt:
         print(f"mrta compare: interrupted; finished runs are in {out}; rerun the same command "
               "to go on", file=sys.stderr)
