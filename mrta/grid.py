@@ -5,9 +5,12 @@ Cells are numbered 0-based internally, ``cell = r * width + c``; the paper's ser
 
 Shortest paths are computed on a directed graph in which the depot has no incoming edges, so
 no path passes through it mid-route; a path *to* the depot is the reverse of the path from it
-(moves are symmetric). Two back ends give the same distances (a test checks it): the paper's
-Floyd-Warshall over all free cells, and breadth-first search from the points of interest
-only, which is what large maps need. ``method="auto"`` picks Floyd on small grids.
+(moves are symmetric). Under ``tasks.pass_through = false`` no path passes through a task cell
+either (it may start or end in one).
+
+Two back ends give the same distances (a test checks it): the paper's Floyd-Warshall over
+all free cells, and breadth-first search from the points of interest only, which is what large
+maps need. ``method="auto"`` picks Floyd on small grids.
 """
 
 from __future__ import annotations
@@ -34,14 +37,16 @@ class Grid:
     """Free cells of a ``height x width`` grid and the legal moves between them.
 
     ``neighbors[cell]`` lists the cells one legal move away (padded with -1): orthogonal
-    steps to free cells, and with ``connectivity == 8`` diagonal steps whose two orthogonal
-    neighbours are free too (no corner cutting).
+    steps to free cells, and with ``connectivity == 8`` diagonal steps to free cells whose two
+    orthogonal neighbours are free too (no corner cutting), or, with ``corner_cutting``,
+    whatever those two cells are (the variant ``motion.corner_cutting = true``).
     """
 
     width: int
     height: int
     free: np.ndarray  # bool, shape (height * width,)
     connectivity: int
+    corner_cutting: bool = False
     neighbors: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -83,7 +88,7 @@ def _neighbor_table(grid: Grid) -> np.ndarray:
 
     for slot, (dr, dc) in enumerate(steps):
         ok = free & free_at(dr, dc)
-        if dr and dc:  # no corner cutting: both orthogonal cells passed must be free
+        if dr and dc and not grid.corner_cutting:  # both orthogonal cells passed must be free
             ok &= free_at(dr, 0) & free_at(0, dc)
         target = (rows + dr) * w + (cols + dc)
         table[:, slot] = np.where(ok, target, -1).ravel()
@@ -100,7 +105,9 @@ class ShortestPaths:
     such path; ``pred`` holds the predecessors for path recovery. ``matrix`` is the
     (n+1) x (n+1) distance matrix between the points (the paper's d_ij), with
     :data:`UNREACHABLE` where a leg does not exist: two tasks on either side of the depot,
-    reachable from each other only through it, are never on one route.
+    reachable from each other only through it, are never on one route. Paths made with
+    ``no_pass`` (the task cells, under ``tasks.pass_through = false``) pass through none of
+    those cells either, so ``dist[i, cell]`` is then the distance avoiding them.
     """
 
     points: np.ndarray
@@ -133,17 +140,26 @@ class ShortestPaths:
         return cells[::-1]
 
 
-def shortest_paths(grid: Grid, points: np.ndarray, method: str = "auto") -> ShortestPaths:
+def shortest_paths(grid: Grid, points: np.ndarray, method: str = "auto",
+                   no_pass: np.ndarray | None = None) -> ShortestPaths:
     """Distances and routing from each point (``points[0]`` = the depot) to every cell.
 
     ``method`` is ``"floyd"`` (the paper's Floyd-Warshall over all free cells), ``"bfs"``
     (breadth-first search from the points only) or ``"auto"`` (Floyd up to
     ``FLOYD_MAX_CELLS`` free cells).
+
+    ``no_pass`` lists cells a path may end in but not pass through (the task cells under
+    ``tasks.pass_through = false``, the paper's (9)): a path from a point still leaves that
+    point, but never enters one of these cells before its end.
     """
     points = np.asarray(points, dtype=np.int64)
     if method == "auto":
         method = "floyd" if int(grid.free.sum()) <= FLOYD_MAX_CELLS else "bfs"
+    if method not in ("floyd", "bfs"):
+        raise ValueError(f"unknown shortest-path method {method!r}: use auto, floyd or bfs")
     graph = grid.adjacency(no_entry=int(points[0]))
+    if no_pass is not None and len(no_pass):
+        return _avoiding(grid, graph, points, method, np.asarray(no_pass, dtype=np.int64))
     if method == "floyd":
         free_cells = np.flatnonzero(grid.free)
         sub = graph[free_cells][:, free_cells]
@@ -157,14 +173,60 @@ def shortest_paths(grid: Grid, points: np.ndarray, method: str = "auto") -> Shor
         dist[:, free_cells] = d[rows]
         pr = p[rows]
         pred[:, free_cells] = np.where(pr >= 0, free_cells[np.maximum(pr, 0)], -9999)
-    elif method == "bfs":
+    else:
         # Unit weights: the C implementation's unweighted search is a breadth-first search.
         dist, pred = csgraph.shortest_path(graph, method="D", directed=True, unweighted=True,
                                            indices=points, return_predecessors=True)
         pred = pred.astype(np.int64)
-    else:
-        raise ValueError(f"unknown shortest-path method {method!r}: use auto, floyd or bfs")
+    return _finish(points, dist, pred, method)
+
+
+def _finish(points: np.ndarray, dist: np.ndarray, pred: np.ndarray,
+            method: str) -> ShortestPaths:
     dist_int = np.where(np.isfinite(dist), dist, UNREACHABLE).astype(np.int64)
     dist_int.flags.writeable = False
     pred.flags.writeable = False
     return ShortestPaths(points=points, dist=dist_int, pred=pred, method=method)
+
+
+def _avoiding(grid: Grid, graph: csr_matrix, points: np.ndarray, method: str,
+              no_pass: np.ndarray) -> ShortestPaths:
+    """Shortest paths that never pass through a ``no_pass`` cell (they may end in one).
+
+    One graph serves every point: the moves out of ``no_pass`` cells are removed, and each
+    point k gets a copy (node ``size + k``) with the point's own moves out, so a path may leave
+    its first point even when that point is a ``no_pass`` cell. Searching from the copies gives
+    every point's paths at once, with either back end.
+    """
+    size, n_points = grid.size, len(points)
+    stop = np.zeros(size, dtype=bool)
+    stop[no_pass] = True
+    coo = graph.tocoo()
+    keep = ~stop[coo.row]
+    rows, cols = [coo.row[keep]], [coo.col[keep]]
+    for k, p in enumerate(points.tolist()):
+        out = graph.indices[graph.indptr[p] : graph.indptr[p + 1]]
+        rows.append(np.full(len(out), size + k))
+        cols.append(out)
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    total = size + n_points
+    aug = csr_matrix((np.ones(len(r)), (r, c)), shape=(total, total))
+    copies = size + np.arange(n_points)
+    if method == "floyd":
+        nodes = np.concatenate([np.flatnonzero(grid.free), copies])
+        d, p = csgraph.floyd_warshall(aug[nodes][:, nodes], directed=True, unweighted=True,
+                                      return_predecessors=True)
+        at = len(nodes) - n_points + np.arange(n_points)  # the copies' rows
+        dist = np.full((n_points, total), np.inf)
+        pred = np.full((n_points, total), -9999, dtype=np.int64)
+        dist[:, nodes] = d[at]
+        pred[:, nodes] = np.where(p[at] >= 0, nodes[np.maximum(p[at], 0)], -9999)
+    else:
+        dist, pred = csgraph.shortest_path(aug, method="D", directed=True, unweighted=True,
+                                           indices=copies, return_predecessors=True)
+        pred = pred.astype(np.int64)
+    dist, pred = dist[:, :size].copy(), pred[:, :size].copy()
+    pred = np.where(pred >= size, points[np.clip(pred - size, 0, n_points - 1)], pred)
+    dist[np.arange(n_points), points] = 0.0
+    pred[np.arange(n_points), points] = -9999
+    return _finish(points, dist, pred, method)

@@ -52,6 +52,9 @@ class Instance:
     allow_wait: bool = False
     conflicts: tuple[str, ...] = ("vertex",)
     penalty: float = 0.6
+    # the rule variants (SPEC §2): SPEC's rules by default; the paper's are (true, false)
+    corner_cutting: bool = False  # a diagonal needs only its target cell free
+    pass_through: bool = True  # false: a robot is in a task cell only while serving it
     _cache: dict[str, Any] = field(init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -77,16 +80,32 @@ class Instance:
             free = np.ones(self.width * self.height, dtype=bool)
             free[list(self.blocked)] = False
             free.flags.writeable = False
-            self._cache["grid"] = Grid(self.width, self.height, free, self.connectivity)
+            self._cache["grid"] = Grid(self.width, self.height, free, self.connectivity,
+                                       corner_cutting=self.corner_cutting)
         grid: Grid = self._cache["grid"]
         return grid
 
     @property
     def paths(self) -> ShortestPaths:
-        """Shortest distances and paths from the depot and each task (depot not passable)."""
+        """Shortest distances and paths from the depot and each task (depot not passable;
+        under ``pass_through = false`` no task cell passable either, except as a leg's end)."""
         if "paths" not in self._cache:
-            self._cache["paths"] = shortest_paths(self.grid, self.points)
+            no_pass = None if self.pass_through else np.array(self.tasks, dtype=np.int64)
+            self._cache["paths"] = shortest_paths(self.grid, self.points, no_pass=no_pass)
         sp: ShortestPaths = self._cache["paths"]
+        return sp
+
+    @property
+    def open_paths(self) -> ShortestPaths:
+        """Shortest paths with every task cell passable (the depot still not): ``paths``
+        itself under ``pass_through = true``. Under ``false`` they are a relaxation: a route
+        may reach a cell past a task cell after serving it, so lower bounds on times and
+        moves (the MILP's pruning, the robot lower bound) are read from these."""
+        if self.pass_through:
+            return self.paths
+        if "open_paths" not in self._cache:
+            self._cache["open_paths"] = shortest_paths(self.grid, self.points)
+        sp: ShortestPaths = self._cache["open_paths"]
         return sp
 
     @property
@@ -108,11 +127,12 @@ class Instance:
         makes one more move back onto the depot: its route takes at least m(s+1)+1 steps.
         Tasks that cannot share a route (depot-i-j-depot or depot-j-i-depot, with service,
         exceeds the battery) need a robot each, so a set of pairwise incompatible tasks found
-        greedily bounds the count too.
+        greedily bounds the count too. The pair times are read from ``open_paths``: under
+        ``pass_through = false`` a route through i, k, j may be shorter than one through i, j.
         """
         n, s, b = self.n_tasks, self.service_time, self.battery
         by_time = -(-n * (s + 1) // max(b - 1, 1))  # exact ceil: no float on large counts
-        d = self.paths.matrix
+        d = self.open_paths.matrix
         clique: list[int] = []
         order = sorted(range(1, n + 1), key=lambda i: -(d[0, i] + d[i, 0]))
         for i in order:
@@ -138,6 +158,9 @@ class Instance:
         def num(x: float) -> str:
             return repr(float(x))
 
+        def flag(x: bool) -> str:
+            return "true" if x else "false"
+
         lines = [f"name = {s(self.name)}", f"description = {s(self.description)}", "",
                  "[grid]", f"width = {self.width}", f"height = {self.height}",
                  f"connectivity = {self.connectivity}"]
@@ -150,12 +173,16 @@ class Instance:
             lines.append("blocked = []")
         serials = ", ".join(str(self.serial(t)) for t in self.tasks)
         conflicts = ", ".join(s(c) for c in self.conflicts)
+        # The rule variants are written only where they differ from SPEC's default, so an
+        # instance without them keeps the text (and content_hash) it had before they existed.
         lines += [
             "", "[depot]", f"cell = {self.serial(self.depot)}",
             "", "[tasks]", f"cells = [{serials}]", f"service_time = {self.service_time}",
+            *([] if self.pass_through else ["pass_through = false"]),
             "", "[robots]", f"count = {self.robots}", f"battery = {self.battery}",
             f"fixed_cost = {num(self.fixed_cost)}", f"distance_cost = {num(self.distance_cost)}",
-            "", "[motion]", f"allow_wait = {'true' if self.allow_wait else 'false'}",
+            "", "[motion]", f"allow_wait = {flag(self.allow_wait)}",
+            *(["corner_cutting = true"] if self.corner_cutting else []),
             "", "[collisions]", f"conflicts = [{conflicts}]", f"penalty = {num(self.penalty)}",
         ]
         return "\n".join(lines) + "\n"
@@ -212,8 +239,10 @@ def _check_values(inst: Instance) -> None:
              f"expected a finite non-negative number, got {show(number)}")
         need(number <= MAX_COST, fld, f"{number:g} is more than the limit of {MAX_COST:g} "
              "(so that every plan's total cost is finite)")
-    need(isinstance(inst.allow_wait, bool), "motion.allow_wait",
-         f"expected true or false, got {show(inst.allow_wait)}")
+    for fld, flag in (("motion.allow_wait", inst.allow_wait),
+                      ("motion.corner_cutting", inst.corner_cutting),
+                      ("tasks.pass_through", inst.pass_through)):
+        need(isinstance(flag, bool), fld, f"expected true or false, got {show(flag)}")
     for c in inst.conflicts:
         need(c in CONFLICT_KINDS, "collisions.conflicts",
              f"unknown conflict kind {show(c)}: expected a list drawn from "
@@ -256,8 +285,10 @@ def _check_servable(inst: Instance) -> None:
     d = inst.paths.matrix
     for k, cell in enumerate(inst.tasks, start=1):
         if d[0, k] == UNREACHABLE:
+            avoiding = "" if inst.pass_through else (
+                " without passing through another task cell (tasks.pass_through = false)")
             raise InstanceError(f"task cell {cell + 1} cannot be reached from the depot "
-                                f"{inst.depot + 1}", field=f"tasks.cells[{k - 1}]")
+                                f"{inst.depot + 1}{avoiding}", field=f"tasks.cells[{k - 1}]")
         need = int(d[0, k]) + int(inst.service_time) + int(d[k, 0])
         if need > inst.battery:
             raise InstanceError(
@@ -278,10 +309,10 @@ _SECTIONS: dict[str, dict[str, str]] = {
     "grid": {"width": "width", "height": "height", "connectivity": "connectivity",
              "blocked": "", "rows": "", "map": ""},
     "depot": {"cell": "depot"},
-    "tasks": {"cells": "tasks", "service_time": "service_time"},
+    "tasks": {"cells": "tasks", "service_time": "service_time", "pass_through": "pass_through"},
     "robots": {"count": "robots", "battery": "battery", "fixed_cost": "fixed_cost",
                "distance_cost": "distance_cost"},
-    "motion": {"allow_wait": "allow_wait"},
+    "motion": {"allow_wait": "allow_wait", "corner_cutting": "corner_cutting"},
     "collisions": {"conflicts": "conflicts", "penalty": "penalty"},
 }
 _REQUIRED_SECTIONS = ("grid", "depot", "tasks", "robots")
@@ -293,6 +324,7 @@ _TYPES: dict[str, tuple[str, Any]] = {
     "robots": ("an integer", int), "battery": ("an integer", int),
     "fixed_cost": ("a number", (int, float)), "distance_cost": ("a number", (int, float)),
     "penalty": ("a number", (int, float)), "allow_wait": ("true or false", bool),
+    "corner_cutting": ("true or false", bool), "pass_through": ("true or false", bool),
 }
 
 

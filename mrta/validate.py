@@ -67,7 +67,9 @@ def validate(instance: Instance, solution: Solution) -> Report:
     (SPEC §2): no fixed cost, no violation. ``robots_used`` counts the routes that leave the
     depot, and only those count against the fleet. A path with a cell outside the grid is an
     ``outside`` violation, and that route takes no further part (no collisions are counted
-    for it)."""
+    for it). The rule variants: moves are the grid's (``motion.corner_cutting``), and under
+    ``tasks.pass_through = false`` every stay in a task cell must be exactly that task's
+    service by this route, in its listed order (kind ``pass_through``)."""
     violations: list[Violation] = []
     served: Counter[int] = Counter()
     distance = waits = used = 0
@@ -140,11 +142,13 @@ def _check_route(inst: Instance, route: Route, k: int,
             out.append(Violation("blocked", f"cell {c + 1} is blocked", k, t))
     arr = np.asarray(path)
     moves = int(np.count_nonzero(arr[1:] != arr[:-1]))
+    rule = "" if grid.connectivity == 4 else (
+        ", corner cutting allowed" if grid.corner_cutting else ", no corner cutting")
     for t in range(len(path) - 1):
         a, b = path[t], path[t + 1]
         if a != b and not grid.is_move(a, b):
             out.append(Violation("illegal_move", f"{a + 1} -> {b + 1} is not a legal move "
-                                 f"({grid.connectivity}-connected, no corner cutting)", k, t))
+                                 f"({grid.connectivity}-connected{rule})", k, t))
     # Runs of equal cells: the first is the depot (waiting there before leaving is a wait),
     # every later depot run before the last cell passes through the depot mid-route.
     runs: list[tuple[int, int, int]] = []  # (cell, start, length)
@@ -173,9 +177,20 @@ def _check_route(inst: Instance, route: Route, k: int,
                 out.append(Violation("end", "stays on the depot after returning; the route ends "
                                      "when it steps back onto the depot", k, start))
             continue
-        if len(served) < len(order) and cell == order[len(served)] and stays >= s:
+        serves = len(served) < len(order) and cell == order[len(served)] and stays >= s
+        if serves:
             served.append(cell)
             stays -= s
+        if not inst.pass_through and cell in tasks:
+            # the paper's (9) with (6): a robot is in a task cell only while it serves it
+            if not serves:
+                out.append(Violation("pass_through", f"is in task cell {cell + 1} without "
+                                     "serving it there (tasks.pass_through = false: a robot is "
+                                     "in a task cell only while it serves that task)", k, start))
+            elif stays:
+                out.append(Violation("pass_through", f"stays in task cell {cell + 1} {stays} "
+                                     "step(s) beyond its service (tasks.pass_through = false)",
+                                     k, start))
         if stays and not inst.allow_wait:
             out.append(Violation("wait", f"waits {stays} step(s) at {cell + 1}; waiting is not "
                                  "allowed (motion.allow_wait = false)", k, start))

@@ -51,6 +51,10 @@ BAD_FILES = {
     "non-ascii-digit-map.toml": ("grid.map", "positive integer (ASCII digits), got '³'"),
     "device-map.toml": ("grid.map", "not a regular file"),
     "control-name.toml": ("name", "expected no control characters"),
+    # the rule variants (issue 14)
+    "wrong-type-pass-through.toml": ("tasks.pass_through", "expected true or false, got 'no'"),
+    "wrong-type-corner-cutting.toml": ("motion.corner_cutting", "expected true or false, got 1"),
+    "task-behind-a-task.toml": ("tasks.cells[1]", "without passing through another task cell"),
 }
 
 
@@ -82,7 +86,10 @@ def test_paper_instance_reads_as_the_paper_describes(paper):
     assert paper.conflicts == ("vertex",) and paper.allow_wait is False
 
 
-@pytest.mark.parametrize("path", [PAPER, *SMALL], ids=lambda p: p.stem)
+VARIANTS = sorted((PAPER.parent.parent / "variants").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", [PAPER, *SMALL, *VARIANTS], ids=lambda p: p.stem)
 def test_to_toml_round_trips(path):
     inst = mrta.read_instance(path)
     again = instance_from_dict(tomllib.loads(inst.to_toml()))
