@@ -6,6 +6,10 @@ Each step moves to a neighbour (distance cost), waits (where ``allow_wait``; no 
 or serves the next task (stays ``service_time`` steps); every step pays the penalty for the
 collisions it makes with the other robots' reserved cells and edges. The programme is exact for
 one robot given the others, so re-planning a robot never raises the total cost.
+
+The rule variants: moves are the grid's (``motion.corner_cutting``); under
+``tasks.pass_through = false`` the robot enters no task cell but its next task's, serves a task
+the step it arrives, and never waits in a task cell.
 """
 
 from __future__ import annotations
@@ -86,8 +90,12 @@ def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
         point = {c: k for k, c in enumerate(inst.tasks, start=1)}
         shortest = route_moves(inst.paths.matrix, [point[c] for c in tasks])
         horizon = min(horizon, others.end + shortest + inst.service_time * len(tasks))
+    no_pass = None
+    if not inst.pass_through:
+        inside = local[np.asarray(inst.tasks, dtype=np.int64)]
+        no_pass = inside[inside >= 0]
     path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves,
-                 horizon)
+                 horizon, no_pass)
     return [int(cells[c]) for c in path]
 
 
@@ -106,10 +114,12 @@ def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) 
 
 
 def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
-          moves_of_others: list[list[tuple[int, int]]], horizon: int) -> list[int]:
+          moves_of_others: list[list[tuple[int, int]]], horizon: int,
+          no_pass: np.ndarray | None = None) -> list[int]:
     """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``, for
     routes back on the depot by ``horizon`` (at most the battery). ``occ`` and
-    ``moves_of_others`` may end before it: nobody is off the depot after their end."""
+    ``moves_of_others`` may end before it: nobody is off the depot after their end.
+    ``no_pass``: the task cells (local), under ``tasks.pass_through = false``."""
     s = inst.service_time
     n_cells, n_dirs = nb.shape
     # back-pointer codes beyond the move directions 0..n_dirs-1
@@ -129,6 +139,13 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
     best_end, end_t, end_cell = np.inf, -1, -1
 
     vertex_pen = pen if inst.vertex_conflicts else 0.0
+    closed = arrived = None
+    if no_pass is not None:
+        # at stage k only task k+1's cell may be entered; a robot there serves at once
+        closed = np.zeros((m + 1, n_cells), dtype=bool)
+        closed[:, no_pass] = True
+        closed[np.arange(m), tasks] = False
+        arrived = (np.arange(m), np.asarray(tasks, dtype=np.int64))
 
     def collide(t: int) -> np.ndarray:
         return pen * occ[t] if inst.vertex_conflicts and t < len(occ) else zero
@@ -149,7 +166,11 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         floor = min([float(cost.min())] + [c for v in pending.values() for _, c in v])
         if floor + dc >= best_end:
             break
-        gathered = cost[:, src]  # (stages, cells, dirs): the cost where we would come from
+        leaving = cost
+        if arrived is not None and m:  # arrived at the next task: no moving on, no waiting
+            leaving = cost.copy()
+            leaving[arrived] = np.inf
+        gathered = leaving[:, src]  # (stages, cells, dirs): the cost where we would come from
         gathered[:, ~valid] = np.inf
         gathered += dc
         if inst.swap_conflicts and t < len(moves_of_others) and moves_of_others[t]:
@@ -167,10 +188,15 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         new = np.take_along_axis(gathered, arg[:, :, None], axis=2)[:, :, 0] + step[None, :]
         arg = arg.astype(np.int8)
         if inst.allow_wait:
-            wait = cost + step[None, :]
+            wait = leaving + step[None, :]
+            if no_pass is not None:
+                wait[:, no_pass] = np.inf  # nobody waits in a task cell
             better = wait < new
             new = np.where(better, wait, new)
             arg = np.where(better, np.int8(wait_code), arg)
+        if closed is not None:
+            new[closed] = np.inf
+            arg[closed] = -1
         new[:, depot] = np.inf  # the depot is never entered mid-route ...
         arg[:, depot] = -1
         if inst.allow_wait and np.isfinite(cost[0, depot]):  # ... but may be waited at first
