@@ -12,6 +12,11 @@ Variables, in this order in the column vector:
 - ``used[k]``: robot k leaves the depot (binary).
 - ``C[k, p, v, t]``: robots k < p are both in cell v at time t (continuous in [0, 1]).
 - ``S[k, p, e, t]``: robots k < p cross edge e in opposite directions between t and t+1.
+
+The rule variants: the moves are the grid's (``motion.corner_cutting``); under
+``tasks.pass_through = false`` (the paper's (9) with (6)) every arrival at a task cell is that
+task's service (an equality row per service start), no arc enters a task cell too late to
+serve there, and no robot waits in one.
 """
 
 from __future__ import annotations
@@ -179,7 +184,9 @@ def _windows(inst: Instance, horizon: int, prune: bool) -> tuple[np.ndarray, np.
     last = np.full(grid.size, horizon - 1, dtype=np.int64)
     ok = grid.free.copy()
     if prune:
-        d0 = inst.paths.dist[0].astype(np.int64)  # moves from the depot, never through it
+        # moves from the depot, never through it; task cells passable even under
+        # pass_through = false, where a robot may reach a cell past a task after serving it
+        d0 = inst.open_paths.dist[0].astype(np.int64)
         ok &= d0 < UNREACHABLE
         first = np.maximum(first, d0)
         last = np.minimum(last, horizon - d0)
@@ -190,6 +197,20 @@ def _windows(inst: Instance, horizon: int, prune: bool) -> tuple[np.ndarray, np.
 
 def _overlap(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
     return np.maximum(0, np.minimum(a1, b1) - np.maximum(a0, b0) + 1)
+
+
+def _entry_windows(inst: Instance, last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(enter_last, no_wait): an arc may enter node (v, t) only for t <= enter_last[v], and
+    no robot waits in a cell where no_wait[v]. Under ``pass_through = false`` an arrival at a
+    task cell is its service, so it must come at least s steps before the cell's last node,
+    and a task cell is never waited in; otherwise nothing is restricted."""
+    enter_last = last.copy()
+    no_wait = np.zeros(len(last), dtype=bool)
+    if not inst.pass_through:
+        tasks = np.asarray(inst.tasks, dtype=np.int64)
+        enter_last[tasks] -= inst.service_time
+        no_wait[tasks] = True
+    return enter_last, no_wait
 
 
 def _effective(inst: Instance, robots: int | None, horizon: int | None, options: Options | None,
@@ -216,12 +237,15 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     K, H, opts = _effective(inst, robots, horizon, options, assignment)
     s, depot, nb = inst.service_time, inst.depot, inst.grid.neighbors
     first, last = _windows(inst, H, opts.prune)
+    enter_last, no_wait = _entry_windows(inst, last)
     n_t = np.maximum(0, last - first + 1)
+    n_in = np.maximum(0, enter_last - first + 1)  # nodes an arc may enter
     nodes = int(n_t.sum())
     wait = inst.allow_wait
     dn = nb[depot][nb[depot] >= 0]
     # departures at every step with waits (waiting on the depot first), else at t = 0 only
-    depart = int(n_t[dn].sum()) if wait else int(((first[dn] <= 1) & (last[dn] >= 1)).sum())
+    depart = int(n_in[dn].sum()) if wait else int(((first[dn] <= 1)
+                                                    & (enter_last[dn] >= 1)).sum())
     u = np.repeat(np.arange(inst.grid.size), nb.shape[1])
     v = nb.ravel()
     live = (v >= 0) & (n_t[u] > 0)
@@ -229,8 +253,8 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     into = v == depot
     ret = int(n_t[u[into]].sum())
     u, v = u[~into], v[~into]
-    moves = int(_overlap(first[u], last[u], first[v] - 1, last[v] - 1).sum())
-    waits = int(np.maximum(0, n_t - 1).sum()) if wait else 0
+    moves = int(_overlap(first[u], last[u], first[v] - 1, enter_last[v] - 1).sum())
+    waits = int(np.maximum(0, n_t - 1)[~no_wait].sum()) if wait else 0
     arcs = depart + ret + moves + waits
     tasks = np.asarray(inst.tasks, dtype=np.int64)
     n_y = int(np.maximum(0, last[tasks] - s - first[tasks] + 1).sum())
@@ -238,17 +262,17 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     flow_nz = heads + tails + (2 * n_y if s > 0 else 0)
     rows = K * nodes + 2 * K + inst.n_tasks
     nnz = K * flow_nz + K * (depart + 1) + K * (ret + 1) + K * n_y
-    if s == 0:  # (9): each service against the arrivals at its node
+    if s == 0 or not inst.pass_through:  # (9): each service against the arrivals at its node
         indeg = 0
         for j in tasks.tolist():
-            lo, hi = int(first[j]), int(last[j])
+            lo, hi = int(first[j]), int(last[j]) - s
             if hi < lo:
                 continue
             nbr = nb[j][nb[j] >= 0]
             nbr = nbr[nbr != depot]
             indeg += int(_overlap(np.full(len(nbr), lo), np.full(len(nbr), hi), first[nbr] + 1,
                                   last[nbr] + 1).sum())
-            if wait:
+            if wait and inst.pass_through:
                 indeg += hi - lo
             if depot in nb[j]:
                 indeg += (hi - lo + 1) if wait else int(lo <= 1 <= hi)
@@ -262,7 +286,7 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     n_edges = 0
     if inst.swap_conflicts and inst.penalty > 0 and pairs:
         a, b = u[u < v], v[u < v]
-        n_edges = int(np.maximum(0, np.minimum(last[a], last[b])
+        n_edges = int(np.maximum(0, np.minimum(enter_last[a], enter_last[b])
                                  - np.maximum(first[a], first[b])).sum())
     n_s = pairs * n_edges
     rows += 2 * n_s
@@ -332,6 +356,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     grid, depot, s = inst.grid, inst.depot, inst.service_time
     n_cells = grid.size
     first, last = _windows(inst, horizon, opts.prune)
+    enter_last, no_wait = _entry_windows(inst, last)
 
     # nodes: (cell, t) for t = 1..horizon-1, non-depot cells, within each cell's window
     times = np.arange(horizon + 1)[:, None]
@@ -350,7 +375,8 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         if t % 64 == 0:
             tick(0)
         if t == 0 or inst.allow_wait:  # (2) departure from platform 0; later ones wait there
-            ok = depot_nbrs[exists[t + 1, depot_nbrs]] if t + 1 < horizon else depot_nbrs[:0]
+            ok = depot_nbrs[exists[t + 1, depot_nbrs] & (t + 1 <= enter_last[depot_nbrs])] \
+                if t + 1 < horizon else depot_nbrs[:0]
             tails.append(np.full(len(ok), depot))
             heads.append(ok)
             ats.append(np.full(len(ok), t))
@@ -368,7 +394,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         keep = ~into
         u, v = u[keep], v[keep]
         if t + 1 < horizon:
-            ok = exists[t + 1, v]
+            ok = exists[t + 1, v] & (t + 1 <= enter_last[v])
             u, v = u[ok], v[ok]
         else:
             u, v = u[:0], v[:0]
@@ -377,7 +403,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         ats += [np.full(len(u), t), np.full(len(ret_u), t)]
         kinds += [np.full(len(u), MOVE), np.full(len(ret_u), RETURN)]
         if inst.allow_wait and t + 1 < horizon:
-            w = cells[exists[t + 1, cells]]
+            w = cells[exists[t + 1, cells] & ~no_wait[cells]]
             tails.append(w)
             heads.append(w)
             ats.append(np.full(len(w), t))
@@ -496,15 +522,20 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     eq.add(np.tile(y_task, K), np.concatenate([K * n_arcs + k * n_y + np.arange(n_y)
                                                for k in range(K)]),
            np.ones(K * n_y), np.ones(inst.n_tasks))
-    if s == 0:  # (9) a service needs the robot there: y <= arrivals at (j, t)
+    if s == 0 or not inst.pass_through:
+        # (9) a service needs the robot there: y <= arrivals at (j, t); under pass_through =
+        # false every arrival at a task is its service (with (6): the cell's only visit),
+        # y = arrivals, and (7)-(8) then let it leave only when the service ends
         arrive = sparse.csr_matrix((np.ones(has_head.sum()), (head_node[has_head],
                                     np.flatnonzero(has_head))), shape=(n_nodes, n_arcs))
         pick = sparse.csr_matrix((np.ones(n_y), (np.arange(n_y), y_start)), shape=(n_y, n_nodes))
         link = (pick @ arrive).tocoo()
+        linked = ub if inst.pass_through else eq
         for k in range(K):
-            ub.add(np.concatenate([link.row, np.arange(n_y)]),
-                   np.concatenate([k * n_arcs + link.col, K * n_arcs + k * n_y + np.arange(n_y)]),
-                   np.concatenate([-link.data, np.ones(n_y)]), np.zeros(n_y))
+            linked.add(np.concatenate([link.row, np.arange(n_y)]),
+                       np.concatenate([k * n_arcs + link.col,
+                                       K * n_arcs + k * n_y + np.arange(n_y)]),
+                       np.concatenate([-link.data, np.ones(n_y)]), np.zeros(n_y))
 
     if n_c:
         ones_occ = np.ones(len(occ_r))
