@@ -5,6 +5,11 @@ layers t = 0..battery), so it is exact by construction: every robot's every lega
 the fixed cost is paid when a robot first leaves the depot, each move costs distance_cost and
 collisions are paid as they happen. Robots are identical, so a joint state is a sorted tuple.
 Practical up to about 2-3 robots on a 4x4 grid; tests use it on ``instances/small``.
+
+It reads only the instance's fields (width, height, blocked cells, ...), never the core's
+neighbour table or shortest paths, and applies SPEC's rules and their variants itself:
+``motion.corner_cutting`` in :func:`legal_moves`, ``tasks.pass_through = false`` in :func:`_steps`
+(entering a task cell serves it there and then, and nobody waits in a task cell).
 """
 
 from __future__ import annotations
@@ -27,8 +32,7 @@ def brute_force(inst: Instance) -> tuple[float, int, int]:
     depot = inst.depot
     task_index = {c: i for i, c in enumerate(inst.tasks)}
     full = (1 << inst.n_tasks) - 1
-    nbrs = {c: [int(x) for x in inst.grid.neighbors[c] if x >= 0]
-            for c in range(inst.grid.size) if inst.grid.free[c]}
+    nbrs = legal_moves(inst)
     # robot state: (cell or UNUSED/DONE, service steps still to stay)
     Value = tuple[float, int, int]  # cost, moves, collisions
     layer: dict[tuple[tuple[tuple[int, int], ...], int], Value] = {
@@ -65,6 +69,32 @@ def brute_force(inst: Instance) -> tuple[float, int, int]:
     return best
 
 
+def legal_moves(inst: Instance) -> dict[int, list[int]]:
+    """Every free cell's legal next cells, from the instance's fields alone (SPEC §2)."""
+    w, h = inst.width, inst.height
+    blocked = set(inst.blocked)
+
+    def free(r: int, c: int) -> bool:
+        return 0 <= r < h and 0 <= c < w and r * w + c not in blocked
+
+    out: dict[int, list[int]] = {}
+    for r, c in itertools.product(range(h), range(w)):
+        if not free(r, c):
+            continue
+        nxt = []
+        for dr, dc in itertools.product((-1, 0, 1), repeat=2):
+            if (dr, dc) == (0, 0) or not free(r + dr, c + dc):
+                continue
+            if dr and dc:
+                if inst.connectivity == 4:
+                    continue
+                if not inst.corner_cutting and not (free(r + dr, c) and free(r, c + dc)):
+                    continue  # no corner cutting: both cells the diagonal passes are free
+            nxt.append((r + dr) * w + (c + dc))
+        out[r * w + c] = nxt
+    return out
+
+
 def _steps(robot: tuple[int, int], t: int, inst: Instance,
            nbrs: dict[int, list[int]]) -> list[tuple[int, int, float, bool, int]]:
     """Every next state of one robot: (cell, service left, cost added, serves, moved)."""
@@ -86,7 +116,7 @@ def _steps(robot: tuple[int, int], t: int, inst: Instance,
             out.append((DONE, 0, inst.distance_cost, False, 1))
         else:
             out += _enter(n, inst, inst.distance_cost)
-    if inst.allow_wait:
+    if inst.allow_wait and (inst.pass_through or cell not in inst.tasks):
         out.append((cell, 0, 0.0, False, 0))
         if cell in inst.tasks and s > 0:  # serving after waiting here = arriving later
             out.append((cell, s - 1, 0.0, True, 0))
@@ -94,10 +124,12 @@ def _steps(robot: tuple[int, int], t: int, inst: Instance,
 
 
 def _enter(cell: int, inst: Instance, cost: float) -> list[tuple[int, int, float, bool, int]]:
-    out = [(cell, 0, cost, False, 1)]
-    if cell in inst.tasks:
-        out.append((cell, inst.service_time, cost, True, 1))
-    return out
+    if cell not in inst.tasks:
+        return [(cell, 0, cost, False, 1)]
+    serve = (cell, inst.service_time, cost, True, 1)
+    if not inst.pass_through:  # in a task cell only while serving it: arriving is serving
+        return [serve]
+    return [(cell, 0, cost, False, 1), serve]
 
 
 def _collisions(old: tuple[tuple[int, int], ...], new: list[tuple[int, int]], depot: int,

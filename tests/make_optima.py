@@ -1,4 +1,5 @@
-"""Regenerate instances/optima.csv: the proven optimum of every instance in instances/small.
+"""Regenerate instances/optima.csv: the proven optimum of every instance in instances/small and
+instances/variants (the rule variants motion.corner_cutting and tasks.pass_through).
 
     python tests/make_optima.py
 
@@ -27,7 +28,9 @@ COLUMNS = ["instance", "optimum", "moves", "collisions", "proven_by"]
 def main() -> None:
     out = HERE.parent / "instances" / "optima.csv"
     rows = []
-    for path in sorted((HERE.parent / "instances" / "small").glob("*.toml")):
+    paths = [p for folder in ("small", "variants")
+             for p in sorted((HERE.parent / "instances" / folder).glob("*.toml"))]
+    for path in paths:
         inst = mrta.read_instance(path)
         t0 = time.perf_counter()
         cost, moves, collisions = brute_force(inst)
