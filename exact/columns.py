@@ -1,0 +1,242 @@
+"""The routing master as a linear programme over routes, kept alive in HiGHS (highspy) while
+columns are added and branching rows are switched on and off.
+
+    min  sum_r c_r x_r
+    s.t. sum_r a_jr x_r = 1           every task j once (a_jr: visits of j by route r)
+         lo <= sum_r x_r <= hi        the fleet (branching narrows it)
+         lo_e <= sum_r b_er x_r <= hi_e   branching on edge e = {i, j} (b_er: traversals)
+         x >= 0
+
+Route r costs ``fixed_cost + distance_cost * moves`` along shortest legs (exactly
+:func:`mrta.routes.route_time`'s legs). One artificial column per task, at a cost above any
+incumbent, keeps every node's LP feasible; a node whose bound reaches the incumbent is pruned
+whether or not it uses them.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Edge = tuple[int, int]
+
+
+def canonical(route: Sequence[int]) -> tuple[int, ...]:
+    """A route and its reverse cost the same and use the same edges: one of them is kept."""
+    r = tuple(int(x) for x in route)
+    return min(r, r[::-1])
+
+
+def route_edges(route: Sequence[int]) -> dict[Edge, int]:
+    """Undirected edges (i < j, 0 the depot) and how often the route traverses each."""
+    out: dict[Edge, int] = {}
+    stops = [0, *route, 0]
+    for a, b in itertools.pairwise(stops):
+        e = (a, b) if a < b else (b, a)
+        out[e] = out.get(e, 0) + 1
+    return out
+
+
+@dataclass
+class NodeRows:
+    """What a branch-and-price node adds to the master: fleet and edge-flow bounds."""
+
+    fleet: tuple[int, int]
+    edges: dict[Edge, tuple[int, int]] = field(default_factory=dict)
+
+    def forbidden(self) -> list[Edge]:
+        return [e for e, (_, hi) in self.edges.items() if hi <= 0]
+
+
+class RouteMaster:
+    def __init__(self, d: np.ndarray, fixed_cost: float, distance_cost: float, n_tasks: int,
+                 big: float, threads: int | None = None):
+        import highspy
+
+        from milp.solver import quiet
+
+        self.d = d
+        self.fixed_cost, self.distance_cost = float(fixed_cost), float(distance_cost)
+        self.n = n_tasks
+        with quiet(True):  # HiGHS prints a banner from C++ when it starts
+            h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        if threads:
+            h.setOptionValue("threads", threads)
+        self.inf = highspy.kHighsInf
+        self.h = h
+        n = n_tasks
+        for _ in range(n):
+            h.addRow(1.0, 1.0, 0, np.zeros(0, dtype=np.int32), np.zeros(0))
+        h.addRow(0.0, self.inf, 0, np.zeros(0, dtype=np.int32), np.zeros(0))  # the fleet
+        self.fleet_row = n
+        self.big = float(big)
+        self.n_cols = 0
+        self.art_cols: list[int] = []
+        for j in range(n):  # artificials: for every task row, the fleet row
+            self._artificial(j)
+        self._artificial(self.fleet_row)
+        self.route_cols: list[int] = []
+        self.routes: list[tuple[int, ...]] = []
+        self.cost: list[float] = []
+        self.edges_of: list[dict[Edge, int]] = []
+        self.keys: dict[tuple[int, ...], int] = {}
+        self.with_edge: dict[Edge, list[tuple[int, int]]] = {}
+        self.edge_row: dict[Edge, int] = {}
+        self.n_rows = n + 1
+
+    def _artificial(self, row: int) -> None:
+        self.h.addCol(self.big, 0.0, self.inf, 1, np.array([row], dtype=np.int32), np.ones(1))
+        self.art_cols.append(self.n_cols)
+        self.n_cols += 1
+
+    def route_x(self, x: np.ndarray) -> np.ndarray:
+        return x[np.array(self.route_cols, dtype=np.int64)]
+
+    def artificial_sum(self, x: np.ndarray) -> float:
+        return float(x[np.array(self.art_cols, dtype=np.int64)].sum())
+
+    def route_cost(self, route: Sequence[int]) -> float:
+        stops = [0, *route, 0]
+        moves = sum(int(self.d[a, b]) for a, b in itertools.pairwise(stops))
+        return self.fixed_cost + self.distance_cost * moves
+
+    def add(self, routes: Iterable[Sequence[int]], forbidden: set[Edge] | None = None) -> int:
+        """Add the routes not there yet; returns how many were new."""
+        new = 0
+        for r in routes:
+            key = canonical(r)
+            if not key or key in self.keys:
+                continue
+            col = self.n_cols
+            self.n_cols += 1
+            self.route_cols.append(col)
+            edges = route_edges(key)
+            idx = [j - 1 for j in key]
+            rows: dict[int, float] = {}
+            for j in idx:
+                rows[j] = rows.get(j, 0.0) + 1.0
+            rows[self.fleet_row] = 1.0
+            for e, k in edges.items():
+                if e in self.edge_row:
+                    rows[self.edge_row[e]] = float(k)
+            ub = 0.0 if forbidden and any(e in forbidden for e in edges) else self.inf
+            ri = np.array(list(rows), dtype=np.int32)
+            self.h.addCol(self.route_cost(key), 0.0, ub, len(ri), ri,
+                          np.array(list(rows.values())))
+            self.keys[key] = col
+            self.routes.append(key)
+            self.cost.append(self.route_cost(key))
+            self.edges_of.append(edges)
+            for e, k in edges.items():
+                self.with_edge.setdefault(e, []).append((col, k))
+            new += 1
+        return new
+
+    def scale_artificials(self, factor: float) -> None:
+        self.big *= factor
+        idx = np.array(self.art_cols, dtype=np.int32)
+        self.h.changeColsCost(len(idx), idx, np.full(len(idx), self.big))
+
+    def _row_for(self, e: Edge) -> int:
+        if e not in self.edge_row:
+            cols = self.with_edge.get(e, [])
+            idx = np.array([c for c, _ in cols], dtype=np.int32)
+            val = np.array([float(k) for _, k in cols])
+            self.h.addRow(-self.inf, self.inf, len(idx), idx, val)
+            self.edge_row[e] = self.n_rows
+            self.n_rows += 1
+            self._artificial(self.edge_row[e])
+        return self.edge_row[e]
+
+    def set_node(self, node: NodeRows) -> None:
+        """Switch the master to a node: its fleet and edge bounds, and columns that use a
+        forbidden edge fixed to zero."""
+        lo, hi = node.fleet
+        self.h.changeRowBounds(self.fleet_row, float(lo), float(hi))
+        for e in node.edges:
+            self._row_for(e)
+        for e, row in self.edge_row.items():
+            lo_e, hi_e = node.edges.get(e, (-self.inf, self.inf))
+            self.h.changeRowBounds(row, float(lo_e), float(hi_e))
+        m = len(self.routes)
+        if m:
+            ub = np.full(self.n_cols, self.inf)
+            for e in node.forbidden():
+                for c, _ in self.with_edge.get(e, []):
+                    ub[c] = 0.0
+            idx = np.array(self.route_cols, dtype=np.int32)
+            ub = ub[idx]
+            self.h.changeColsBounds(m, idx, np.zeros(m), ub)
+
+    def solve(self, time_limit: float | None) -> bool:
+        """Solve the LP; True if HiGHS says optimal."""
+        import highspy
+
+        self.h.setOptionValue("time_limit", float("inf") if time_limit is None
+                              else max(time_limit, 0.01))
+        self.h.run()
+        return bool(self.h.getModelStatus() == highspy.HighsModelStatus.kOptimal)
+
+    def status(self) -> str:
+        return str(self.h.modelStatusToString(self.h.getModelStatus()))
+
+    def values(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """(objective, primal values of the columns, row duals)."""
+        sol = self.h.getSolution()
+        return (float(self.h.getInfo().objective_function_value),
+                np.asarray(sol.col_value), np.asarray(sol.row_dual))
+
+    def edge_duals(self, duals: np.ndarray) -> np.ndarray:
+        """The duals of the edge rows as an (n+1) x (n+1) upper-triangular matrix."""
+        e = np.zeros((self.n + 1, self.n + 1))
+        for (a, b), row in self.edge_row.items():
+            e[a, b] = duals[row]
+        return e
+
+    def best_partition(self, fleet: int, time_limit: float,
+                       cutoff: float) -> list[tuple[int, ...]] | None:
+        """The cheapest partition of the tasks by the columns generated so far (a MIP over the
+        pool, a heuristic for an incumbent), or None."""
+        import highspy
+
+        from milp.solver import quiet
+
+        m = len(self.routes)
+        with quiet(True):
+            h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("time_limit", max(0.05, time_limit))
+        h.setOptionValue("objective_bound", float(cutoff))
+        h.addVars(m, np.zeros(m), np.ones(m))
+        idx = np.arange(m, dtype=np.int32)
+        h.changeColsCost(m, idx, np.array(self.cost))
+        h.changeColsIntegrality(m, idx, np.array([highspy.HighsVarType.kInteger] * m))
+        members: list[list[int]] = [[] for _ in range(self.n)]
+        for k, r in enumerate(self.routes):
+            if len(set(r)) == len(r):
+                for j in r:
+                    members[j - 1].append(k)
+            else:
+                h.changeColBounds(k, 0.0, 0.0)
+        for j in range(self.n):
+            h.addRow(1.0, 1.0, len(members[j]), np.array(members[j], dtype=np.int32),
+                     np.ones(len(members[j])))
+        h.addRow(0.0, float(fleet), m, idx, np.ones(m))
+        h.run()
+        if h.getInfo().primal_solution_status != 2:  # no feasible point
+            return None
+        x = np.asarray(h.getSolution().col_value)
+        return [self.routes[k] for k in np.flatnonzero(x > 0.5)]
+
+    def flows(self, x: np.ndarray) -> dict[Edge, float]:
+        out: dict[Edge, float] = {}
+        for k, edges in enumerate(self.edges_of):
+            v = float(x[self.route_cols[k]])
+            if v > 1e-9:
+                for e, c in edges.items():
+                    out[e] = out.get(e, 0.0) + v * c
+        return out
