@@ -1,0 +1,348 @@
+"""Branch-and-price on the routing relaxation: column generation at every node, a proven bound
+at every column-generation iteration (Lagrangian and Farley), best-first search.
+
+Branching: first on the fleet (the number of routes, when the LP's is fractional), then on the
+flow of an undirected edge {i, j} (0 the depot): flow <= floor or >= ceil. An edge forbidden
+(flow <= 0) leaves the pricing graph; other edge bounds are master rows whose duals enter the
+arc costs, so the labelling stays the same.
+
+An integral node is a *leaf*: its routes are handed to ``leaf`` (the collision sub-problem),
+which says what the partition really costs. If that is more than the node's routing value, the
+rest of the node's region is still open: it is split by a no-good on the leaf's edge multiset
+(children k = 1..q: edges e_1..e_{k-1} at their multiplicity, e_k below it), which together
+hold every solution of the node except that one partition (docs/exact.md argues why).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from exact.columns import Edge, NodeRows, RouteMaster, route_edges
+from exact.pricing import Pricer
+
+TOL = 1e-6
+BIG = 1 << 30  # an edge flow bound that does not bind
+MAX_LABELS = 3_000_000  # per exact pricing
+
+
+@dataclass(order=True)
+class Node:
+    bound: float
+    seq: int
+    rows: NodeRows = field(compare=False)
+    depth: int = field(default=0, compare=False)
+
+
+@dataclass
+class NodeResult:
+    bound: float  # proven for the node's region
+    pruned: bool  # bound reaches the incumbent (or the node is infeasible)
+    converged: bool  # the LP is proven optimal over every ng-route
+    value: float = math.inf  # the LP's value
+    x: np.ndarray | None = None
+    timed_out: bool = False
+
+
+@dataclass
+class Leaf:
+    routes: list[list[int]]
+    value: float  # routing value (fixed + distance along shortest legs)
+
+
+class RoutingTree:
+    """Column generation and branch-and-price for one instance's routing relaxation."""
+
+    def __init__(self, d: np.ndarray, *, n_tasks: int, service: int, battery: int,
+                 robots: int, robots_lower: int, fixed_cost: float, distance_cost: float,
+                 unreachable: int, incumbent: float, threads: int | None = None,
+                 ng_size: int = 8):
+        self.n = n_tasks
+        self.fixed, self.dc = float(fixed_cost), float(distance_cost)
+        self.pricer = Pricer(d, service, battery, distance_cost, fixed_cost, unreachable,
+                             ng_size)
+        self.ub = float(incumbent)
+        big = 2.0 * (incumbent if math.isfinite(incumbent) else 0.0) + 10.0 * (
+            fixed_cost + distance_cost * float(battery)) + 1.0
+        self.master = RouteMaster(d, fixed_cost, distance_cost, n_tasks, big, threads)
+        self.robots = int(min(robots, n_tasks))
+        self.robots_lower = int(max(1, min(robots_lower, self.robots)))
+        exists = self.pricer.exists
+        out_in = np.where(exists[0, 1:] & exists[1:, 0],
+                          self.pricer.moves[0, 1:] + self.pricer.moves[1:, 0], np.inf)
+        self.c_min = self.fixed + self.dc * float(out_in.min())
+        # every routing value is a multiple of the gcd of the fixed and the distance cost
+        self.grain = 0.0
+        if float(fixed_cost).is_integer() and float(distance_cost).is_integer():
+            self.grain = float(math.gcd(int(fixed_cost), int(distance_cost)))
+        self.master.add([(j,) for j in range(1, n_tasks + 1)])
+        self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
+                                      "labels": 0, "pricing_s": 0.0, "lp_s": 0.0,
+                                      "exact_labels": 0, "exact_s": 0.0}
+
+    # -- bounds ---------------------------------------------------------------------------
+
+    def round_up(self, value: float) -> float:
+        """The least routing value at or above ``value`` (values lie on a lattice)."""
+        if not self.grain or not math.isfinite(value):
+            return value
+        return self.grain * math.ceil(value / self.grain - 1e-9)
+
+    def fleet_cap(self, rows: NodeRows) -> int:
+        """At most this many routes in any solution of the node cheaper than the incumbent."""
+        hi = rows.fleet[1]
+        if self.fixed > 0 and math.isfinite(self.ub):
+            hi = min(hi, math.floor(self.ub / self.fixed + 1e-9))
+        return max(hi, 0)
+
+    def dual_bound(self, z: float, least_rc: float, cap: int) -> float:
+        """The better of the Lagrangian bound z + K min(0, rc*) and Farley's z c_min /
+        (c_min - rc*) for a lower bound rc* on every route's reduced cost."""
+        if not math.isfinite(least_rc):
+            return -math.inf
+        m = min(0.0, least_rc)
+        lagrange = z + cap * m
+        farley = z * self.c_min / (self.c_min - m) if z > 0 and self.c_min > 0 else -math.inf
+        return max(lagrange, farley)
+
+    # -- one node -------------------------------------------------------------------------
+
+    def solve_node(self, node: Node, deadline: float | None) -> NodeResult:
+        m, pr = self.master, self.pricer
+        rows = node.rows
+        forbidden = set(rows.forbidden())
+        m.set_node(rows)
+        allowed = pr.exists.copy()
+        for a, b in forbidden:
+            allowed[a, b] = allowed[b, a] = False
+        cap = self.fleet_cap(rows)
+        bound = node.bound
+        if cap < rows.fleet[0]:
+            return NodeResult(math.inf, True, True)
+        escalations = 0
+        while True:
+            left = None if deadline is None else deadline - time.perf_counter()
+            if left is not None and left <= 0:
+                return NodeResult(bound, False, False, timed_out=True)
+            t0 = time.perf_counter()
+            ok = m.solve(left)
+            self.stats["lp_s"] += time.perf_counter() - t0
+            if not ok:
+                if deadline is not None and (time.perf_counter() >= deadline - 0.05
+                                             or "ime limit" in m.status()):
+                    return NodeResult(bound, False, False, timed_out=True)
+                raise RuntimeError(f"the routing master LP stopped with HiGHS status "
+                                   f"{m.status()!r}")
+            self.stats["cg_iterations"] += 1
+            z, x, y = m.values()
+            carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
+            start = self.fixed - y[m.fleet_row]
+            t0 = time.perf_counter()
+            comp = pr.completion(carc, allowed)
+            bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), cap))
+            if self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub):
+                self.stats["pricing_s"] += time.perf_counter() - t0
+                return NodeResult(bound, True, False, z, x)
+            routes, _, _, _ = pr.price(carc, allowed, comp, start, relaxed=True,
+                                       max_labels=200_000)
+            self.stats["labels"] += pr.labels
+            new = m.add(routes, forbidden)
+            if not new:  # the heuristic found nothing new: the exact labelling
+                self.stats["exact_pricings"] += 1
+                t1 = time.perf_counter()
+                routes, _, least, complete = pr.price(carc, allowed, comp, start,
+                                                      relaxed=False,
+                                                      max_labels=self.label_budget(deadline))
+                self.stats["labels"] += pr.labels
+                self.stats["exact_labels"] += pr.labels
+                self.stats["exact_s"] += time.perf_counter() - t1
+                new = m.add(routes, forbidden)
+                if complete:  # every route's reduced cost is at least ``least``
+                    bound = max(bound, self.dual_bound(z, min(least, -TOL), cap))
+                self.stats["pricing_s"] += time.perf_counter() - t0
+                if not new:
+                    pruned = self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub)
+                    if (complete and not pruned and escalations < 6
+                            and m.artificial_sum(x) > 1e-9):
+                        m.scale_artificials(10.0)  # the LP leans on them: dearer, again
+                        escalations += 1
+                        continue
+                    return NodeResult(bound, pruned, complete, z, x)
+            else:
+                self.stats["pricing_s"] += time.perf_counter() - t0
+
+    # -- the tree -------------------------------------------------------------------------
+
+    def run(self, leaf: Callable[[Leaf], float], deadline: float | None,
+            fleet_only: bool = False, on_bound: Callable[[float], None] | None = None
+            ) -> tuple[float, bool, str]:
+        """Best-first branch-and-price. ``leaf`` gets each integral node's routes and returns
+        what that partition costs with collisions (at least its routing value; the incumbent
+        is updated through :meth:`improve`). Returns (proven bound, finished, message).
+
+        ``fleet_only`` branches on the fleet only (a bound, no proof search)."""
+        seq = itertools.count()
+        root = Node(-math.inf, next(seq), NodeRows((self.robots_lower, self.robots)))
+        heap: list[Node] = [root]
+        unresolved = math.inf  # the least bound of regions left without a proof
+        message = ""
+        while heap:
+            node = heapq.heappop(heap)
+            if self.round_up(node.bound) >= self.ub - TOL * max(1.0, self.ub):
+                heap.clear()
+                break
+            if on_bound is not None:
+                on_bound(min(node.bound, unresolved))
+            self.stats["nodes"] += 1
+            res = self.solve_node(node, deadline)
+            if not fleet_only and (self.stats["nodes"] in (1, 5) or self.stats["nodes"] % 40 == 0):
+                self.dive(leaf, deadline)
+            if res.timed_out:
+                heap.append(Node(res.bound, 0, node.rows))
+                message = "the time limit ran out in branch-and-price"
+                break
+            if res.pruned:
+                continue
+            child_bound = res.bound
+            if not res.converged:  # the labelling's cap: this region keeps its bound
+                unresolved = min(unresolved, res.bound)
+                message = "the pricing hit its label limit at a node: its bound is kept"
+                continue
+            assert res.x is not None
+            x = self.master.route_x(res.x)
+            artificial = self.master.artificial_sum(res.x)
+            fleet = float(x.sum())
+            lo, hi = node.rows.fleet
+            if abs(fleet - round(fleet)) > 1e-6 and artificial <= 1e-9:
+                f = math.floor(fleet)
+                for fl in ((lo, min(hi, f)), (max(lo, f + 1), hi)):
+                    if fl[0] <= fl[1]:
+                        heapq.heappush(heap, Node(child_bound, next(seq),
+                                                  NodeRows(fl, dict(node.rows.edges)),
+                                                  node.depth + 1))
+                continue
+            if fleet_only:
+                unresolved = min(unresolved, child_bound)
+                continue
+            flows = self.master.flows(res.x)
+            frac = {e: v for e, v in flows.items() if abs(v - round(v)) > 1e-6}
+            if frac:
+                e = max(frac, key=lambda k: (min(frac[k] % 1, 1 - frac[k] % 1), -k[0], k[1]))
+                v = frac[e]
+                for lo_e, hi_e in ((-math.inf, math.floor(v)), (math.ceil(v), math.inf)):
+                    child = _with_edge(node.rows, e, lo_e, hi_e)
+                    if child is not None:
+                        heapq.heappush(heap, Node(child_bound, next(seq), child,
+                                                  node.depth + 1))
+                continue
+            routes = _routes_from(self.master, x, flows)
+            if routes is not None and any(self.route_time(r) > self.pricer.battery
+                                          for r in routes):
+                routes = None
+            if artificial > 1e-9:  # converged on the artificials: no routes, a (large) bound
+                unresolved = min(unresolved, child_bound)
+                continue
+            if routes is None:
+                unresolved = min(unresolved, child_bound)
+                message = "an integral node could not be read as routes: its bound is kept"
+                continue
+            value = float(sum(self.master.route_cost(r) for r in routes))
+            cost = leaf(Leaf([list(r) for r in routes], value))
+            if cost <= value + TOL * max(1.0, value):
+                continue  # the partition's best is its routing value: the node is settled
+            # the rest of the region: every solution of the node but this partition
+            edges: dict[Edge, int] = {}
+            for r in routes:
+                for e, k in route_edges(r).items():
+                    edges[e] = edges.get(e, 0) + k
+            fixed = dict(node.rows.edges)
+            for e, k in sorted(edges.items()):
+                below = _with_edge(NodeRows(node.rows.fleet, fixed), e, -math.inf, k - 1)
+                if below is not None:
+                    heapq.heappush(heap, Node(value, next(seq), below, node.depth + 1))
+                at = _with_edge(NodeRows(node.rows.fleet, fixed), e, k, math.inf)
+                if at is None:
+                    break
+                fixed = at.edges
+        left = min([unresolved, *(nd.bound for nd in heap)])
+        finished = not heap and self.round_up(unresolved) >= self.ub - TOL * max(1.0, self.ub)
+        # routing values lie on the lattice; the incumbent (with penalties) need not
+        return min(self.round_up(left), self.ub), finished, message
+
+    def dive(self, leaf: Callable[[Leaf], float], deadline: float | None) -> None:
+        """An incumbent from the columns so far: the restricted master as a MIP."""
+        left = 5.0 if deadline is None else 0.05 * (deadline - time.perf_counter())
+        if left < 0.05:
+            return
+        t0 = time.perf_counter()
+        routes = self.master.best_partition(self.robots, min(left, 5.0), self.ub)
+        self.stats["mip_s"] = self.stats.get("mip_s", 0.0) + time.perf_counter() - t0
+        if routes is None:
+            return
+        value = float(sum(self.master.route_cost(r) for r in routes))
+        if value < self.ub - TOL * max(1.0, self.ub):
+            leaf(Leaf([list(r) for r in routes], value))
+
+    def label_budget(self, deadline: float | None) -> int:
+        """Labels the exact pricing may make: the labelling (compiled, uninterruptible) must
+        end by the deadline, at the label rate measured so far."""
+        if deadline is None:
+            return MAX_LABELS
+        made, spent = self.stats["exact_labels"], self.stats["exact_s"]
+        rate = made / spent if spent > 0.05 else 20_000.0  # labels a second
+        left = deadline - time.perf_counter()
+        # dominance makes a label dearer as the lists grow: a margin
+        return int(min(MAX_LABELS, max(1_000, 0.5 * rate * left)))
+
+    def route_time(self, route: tuple[int, ...]) -> int:
+        stops = [0, *route, 0]
+        return int(sum(self.pricer.tarc[a, b] for a, b in itertools.pairwise(stops)))
+
+    def improve(self, cost: float) -> None:
+        self.ub = min(self.ub, cost)
+
+
+def _with_edge(rows: NodeRows, e: Edge, lo: float, hi: float) -> NodeRows | None:
+    """The node's rows with the edge's flow also in [lo, hi]; None if that is empty."""
+    old_lo, old_hi = rows.edges.get(e, (-math.inf, math.inf))
+    new_lo, new_hi = max(old_lo, lo), min(old_hi, hi)
+    if new_lo > new_hi or new_hi < 0:
+        return None
+    edges = dict(rows.edges)
+    edges[e] = (int(new_lo) if math.isfinite(new_lo) else -BIG,
+                int(new_hi) if math.isfinite(new_hi) else BIG)
+    return NodeRows(rows.fleet, edges)
+
+
+def _routes_from(master: RouteMaster, x: np.ndarray,
+                 flows: dict[Edge, float]) -> list[tuple[int, ...]] | None:
+    """The routes of an integral node: its columns at 1, else (a route and its reverse
+    sharing the flow) the paths its integral edge flows form."""
+    if np.all((x < 1e-6) | (x > 1 - 1e-6)):
+        return [master.routes[k] for k in np.flatnonzero(x > 0.5)]
+    adj: dict[int, list[int]] = {}
+    for (a, b), v in flows.items():
+        for _ in range(round(v)):
+            adj.setdefault(a, []).append(b)
+            adj.setdefault(b, []).append(a)
+    routes = []
+    while adj.get(0):
+        prev, cur, route = 0, adj[0].pop(), []
+        adj[cur].remove(0)
+        while cur != 0:
+            route.append(cur)
+            if not adj.get(cur):
+                return None
+            nxt = adj[cur].pop()
+            adj[nxt].remove(cur)
+            prev, cur = cur, nxt
+        del prev
+        routes.append(tuple(route))
+    return routes
