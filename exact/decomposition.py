@@ -19,7 +19,9 @@ from typing import Any
 import numpy as np
 
 import milp
+from exact.cbs import GiveUp, settle
 from exact.master import Master, Partition
+from exact.priced import solve_priced
 from milp import build, extract, solve_model, start_vector
 from milp.model import OutOfTime, estimate
 from milp.solver import routing_incumbent
@@ -29,7 +31,7 @@ from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
 from mrta.routing_bound import MAX_TASKS, routing_optimum, simple_bound, subset_tours
 from mrta.routing_bound import tour_order as order_of
-from mrta.solution import Solution, Status
+from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
 TOL = 1e-6
@@ -40,7 +42,7 @@ MAX_SUBPROBLEM_COLUMNS = 150_000
 
 def solve(instance: Instance, *, seed: int | None = None, time_limit: float | None = 60.0,
           on_progress: OnProgress | None = None, threads: int | None = None,
-          log: bool = False) -> Solution:
+          log: bool = False, bound_only: bool = False) -> Solution:
     """Prove the optimum by decomposition, or return the best solution with a proven bound.
 
     Parameters
@@ -51,6 +53,9 @@ def solve(instance: Instance, *, seed: int | None = None, time_limit: float | No
         called with a :class:`mrta.progress.Progress` at each new best validated plan.
     threads, log
         HiGHS' threads and log, for the master and the restricted MILPs.
+    bound_only
+        only the proven lower bound, no proof search: ``feasible`` with the plan at hand
+        (the routing optimum's paths up to 16 tasks, hga's beyond) or ``no_solution``.
     seed
         ignored: the method is deterministic.
     """
@@ -60,7 +65,9 @@ def solve(instance: Instance, *, seed: int | None = None, time_limit: float | No
     inst = instance
     stats: dict[str, Any] = {"iterations": 0, "planner_exact": 0, "milp_calls": 0}
     if inst.n_tasks > MAX_TASKS:
-        return _too_many_tasks(inst, t0, time_limit, stats, on_progress)
+        return solve_priced(inst, t0, time_limit, on_progress, threads, bound_only, stats)
+    if bound_only:
+        return _bound_only(inst, t0, deadline, stats, on_progress)
     tours = subset_tours(inst)
     tried: list[Partition] = []
     book = PathBook(inst)
@@ -166,6 +173,12 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
     if cost <= p.value + TOL * max(1.0, p.value):
         stats["planner_exact"] += 1
         return planned, True, cost
+    settled = _settle(inst, p, orders, min(incumbent, cost), deadline, stats)
+    if settled is not None:
+        sol, _ = settled
+        if sol is not None:
+            return sol, True, float(sol.objective or 0)
+        return planned, True, min(incumbent, cost)
     # the restricted MILP: the same robots and tasks; orders, paths and collisions free
     tasks = [frozenset(j - 1 for j in r) for r in orders]
     cutoff = min(incumbent, cost) + TOL * max(1.0, min(incumbent, cost))
@@ -202,6 +215,46 @@ def _subproblem(inst: Instance, table: np.ndarray, book: PathBook, p: Partition,
     return planned, False, lower
 
 
+def _settle(inst: Instance, p: Partition, orders: list[list[int]], cutoff: float,
+            deadline: float | None, stats: dict[str, Any]
+            ) -> tuple[Solution | None, bool] | None:
+    """The partition's collision sub-problem by conflict-based search (:mod:`exact.cbs`):
+    (its best plan if one costs less than ``cutoff``, else None; True), or None when the
+    search gave up (then the restricted MILP is tried)."""
+    if not getattr(inst, "pass_through", True):
+        return None  # the low level does not model the no-pass-through rule
+    try:
+        _, paths, _ = settle(inst, orders, cutoff, deadline)
+    except GiveUp as why:
+        stats["cbs_gave_up"] = stats.get("cbs_gave_up", 0) + 1
+        stats.setdefault("cbs_why", str(why))
+        return None
+    stats["cbs_calls"] = stats.get("cbs_calls", 0) + 1
+    if paths is None:
+        return None, True
+    cell_routes = [[inst.tasks[j - 1] for j in _served(inst, path, r)]
+                   for path, r in zip(paths, orders, strict=True)]
+    sol = certify(inst, Solution(inst.name, "exact", Status.FEASIBLE, [
+        Route(tuple(c), tuple(q)) for c, q in zip(cell_routes, paths, strict=True)]))
+    return sol, True
+
+
+def _served(inst: Instance, path: list[int], tasks: list[int]) -> list[int]:
+    """The order in which a path serves its tasks (points): where it first stays s steps."""
+    s = inst.service_time
+    cell_of = {inst.tasks[j - 1]: j for j in tasks}
+    order: list[int] = []
+    t = 0
+    while t < len(path):
+        j = cell_of.get(path[t])
+        if j is not None and j not in order and path[t: t + s + 1] == [path[t]] * (s + 1):
+            order.append(j)
+            t += s + 1 if s else 1
+            continue
+        t += 1
+    return order
+
+
 def _out_of_time(inst: Instance, t0: float, stats: dict[str, Any],
                  on_progress: OnProgress | None) -> Solution:
     """The time ran out in the routing relaxation: nearest-neighbour tours along shortest
@@ -222,23 +275,25 @@ def _out_of_time(inst: Instance, t0: float, stats: dict[str, Any],
     return sol
 
 
-def _too_many_tasks(inst: Instance, t0: float, time_limit: float | None,
-                    stats: dict[str, Any], on_progress: OnProgress | None) -> Solution:
-    """Beyond the master's enumeration: the hybrid GA's plan, with the simple count bound
-    (:func:`mrta.routing_bound.simple_bound`) as a (weak) proven bound. Never claims a proof."""
-    from heuristics import hga
-
-    budget = None if time_limit is None else 0.9 * time_limit
-    sol = hga.solve(inst, seed=1, time_limit=budget, on_progress=on_progress)
-    bound = simple_bound(inst)
-    stats["fallback"] = (f"{inst.n_tasks} tasks is more than the {MAX_TASKS} the master "
-                         "enumerates: plan from hga, bound from robots and cheapest entries")
-    stats["message"] = (f"fell back to hga: {inst.n_tasks} tasks is more than the {MAX_TASKS} "
-                        "exact's enumeration handles, so the plan is hga's (feasible) and the "
-                        "bound a simple count")
-    sol.method, sol.status = "exact", Status.FEASIBLE if sol.status.has_solution else sol.status
-    sol.bound = min(bound, float(sol.objective)) if sol.objective is not None else bound
-    sol.proof = None
-    sol.runtime_s = time.perf_counter() - t0
-    sol.stats = {**sol.stats, **stats}
+def _bound_only(inst: Instance, t0: float, deadline: float | None, stats: dict[str, Any],
+                on_progress: OnProgress | None) -> Solution:
+    """Up to 16 tasks the bound is the routing relaxation's optimum (subset dynamic
+    programming); its partition's planned paths are the plan at hand."""
+    try:
+        first = routing_optimum(inst, deadline=deadline)
+    except ValueError:
+        stats["message"] = "bound only: no set of tours fits the battery and the fleet"
+        return Solution(inst.name, "exact", Status.INFEASIBLE,
+                        runtime_s=time.perf_counter() - t0, stats=stats)
+    except TimeoutError:
+        return _out_of_time(inst, t0, stats, on_progress)
+    sol = planned_solution(inst, first.routes, "exact")
+    if on_progress is not None:
+        on_progress(Progress(step=0, best=sol.objective, robots=sol.robots_used,
+                             collisions=sol.collisions, plan=_constant(sol)))
+    stats["message"] = (f"bound only: the routing relaxation's optimum {first.cost:g} is the "
+                        "proven bound; the plan is its partition's paths, not searched further")
+    sol.method, sol.status, sol.proof = "exact", Status.FEASIBLE, None
+    sol.bound = min(first.cost, float(sol.objective or 0))
+    sol.runtime_s, sol.stats = time.perf_counter() - t0, stats
     return sol

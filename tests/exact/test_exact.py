@@ -29,20 +29,28 @@ def test_paper_instance_is_proven_optimal_at_244(paper):
     assert mrta.validate(paper, sol).feasible
 
 
+def instance_named(name: str) -> mrta.Instance:
+    """An instance of optima.csv, wherever under instances/ its file lives."""
+    paths = sorted(INSTANCES.glob(f"**/{name}.toml"))
+    assert paths, f"{name}.toml is not under instances/"
+    return mrta.read_instance(paths[0])
+
+
 @pytest.mark.parametrize("name", sorted(optima()))
-def test_agrees_with_every_proven_small_optimum(small, name):
-    sol = exact.solve(small[name], time_limit=60)
+def test_agrees_with_every_proven_small_optimum(name):
+    inst = instance_named(name)
+    sol = exact.solve(inst, time_limit=60)
     assert sol.status == Status.OPTIMAL
     assert sol.objective == pytest.approx(optima()[name])
-    assert mrta.validate(small[name], sol).feasible
+    assert mrta.validate(inst, sol).feasible
 
 
 @pytest.mark.parametrize("name", ["corridor-3x3", "detour-4x4"])
 def test_the_no_good_loop_runs_where_collisions_force_a_penalty_or_a_detour(small, name):
-    """The routing value is not reachable: the restricted MILP settles the partition and the
-    loop goes on to the next one (here: none left)."""
+    """The routing value is not reachable: conflict-based search settles the partition and
+    the loop goes on to the next one (here: none left)."""
     sol = exact.solve(small[name], time_limit=60)
-    assert sol.stats["milp_calls"] >= 1 and sol.stats["iterations"] >= 2
+    assert sol.stats["cbs_calls"] >= 1 and sol.stats["iterations"] >= 2
     assert sol.objective > routing_optimum(small[name]).cost
 
 
@@ -70,12 +78,13 @@ def test_a_time_limit_gives_feasible_with_a_bound_never_a_false_proof(paper):
         assert sol.bound is not None and sol.bound <= sol.objective
 
 
-def test_beyond_the_enumeration_it_says_so_and_claims_no_proof():
+def test_beyond_the_enumeration_branch_and_price_proves_the_optimum():
+    """18 tasks: no subset enumeration; branch-and-price proves it and says so."""
     inst = generate_instance(size=(12, 12), tasks=18, robots=18, battery=60, seed=4)
-    sol = exact.solve(inst, time_limit=3)
-    assert sol.status == Status.FEASIBLE
-    assert "more than the 16" in sol.stats["fallback"]
-    assert sol.bound is not None and sol.bound < sol.objective
+    sol = exact.solve(inst, time_limit=30)
+    assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
+    assert sol.bound == pytest.approx(sol.objective)
+    assert "branch-and-price" in sol.stats["message"] and "fallback" not in sol.stats
     assert mrta.validate(inst, sol).feasible
 
 
@@ -152,9 +161,11 @@ def test_a_task_reached_only_through_the_depot_gets_a_route_of_its_own():
 
 
 def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
-    """The planner's plan waits on the depot; the restricted MILP must hold it as its start
-    (it used to exit: "the warm start's step 8 -> 8 at t=0 is not in the model")."""
+    """Where conflict-based search gives up, the restricted MILP settles the partition; the
+    planner's plan waits on the depot and the MILP must hold it as its start (it used to exit:
+    "the warm start's step 8 -> 8 at t=0 is not in the model")."""
     import exact.decomposition as dec
+    from exact.cbs import GiveUp
 
     starts = []
     real = dec.start_vector
@@ -163,12 +174,22 @@ def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
         starts.append(sol)
         return real(model, sol, ordered)
 
+    def gives_up(*args, **kwargs):
+        raise GiveUp("test")
+
     monkeypatch.setattr(dec, "start_vector", spy)
+    monkeypatch.setattr(dec, "settle", gives_up)
     inst = from_toml(WAIT_AT_DEPOT)
     sol = exact.solve(inst)
     assert any(r.path[1] == inst.depot for s in starts for r in s.routes)
     assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
     assert sol.objective == pytest.approx(209.8)  # tests/brute.py: 209.8 (4 s, not rerun)
+
+
+def test_conflict_based_search_settles_the_wait_at_depot_instance():
+    sol = exact.solve(from_toml(WAIT_AT_DEPOT))
+    assert sol.status == Status.OPTIMAL and sol.stats.get("cbs_calls", 0) >= 1
+    assert sol.objective == pytest.approx(209.8)
 
 
 class StatusProxy:
@@ -224,11 +245,15 @@ def test_the_proof_is_recorded(paper, small):
     assert not sol.stats["meets_routing_bound"]
 
 
-def test_the_fallback_says_so_in_its_message():
+def test_bound_only_gives_the_bound_and_a_plan_without_a_proof(paper):
+    sol = exact.solve(paper, bound_only=True)
+    assert sol.status == Status.FEASIBLE and sol.proof is None
+    assert sol.bound == pytest.approx(244) and "bound only" in sol.stats["message"]
+    assert mrta.validate(paper, sol).feasible
     inst = generate_instance(size=(12, 12), tasks=18, robots=18, battery=60, seed=4)
-    sol = exact.solve(inst, time_limit=2)
-    assert sol.proof is None and "hga" in sol.stats["message"]
-    assert "more than the 16" in sol.stats["fallback"]
+    big = exact.solve(inst, bound_only=True, time_limit=20)
+    assert big.status == Status.FEASIBLE and big.proof is None
+    assert big.bound <= big.objective and "bound only" in big.stats["message"]
 
 
 def test_on_progress_hears_every_new_best_validated_plan(small):

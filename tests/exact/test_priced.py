@@ -1,0 +1,169 @@
+"""Column generation, branch-and-price and conflict-based search: each proven bound is never
+above a feasible cost, the labelling is exact where it claims to be, and branch-and-price
+reproduces the proven optima (routing and full)."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+from conftest import INSTANCES
+
+import mrta
+from exact.branching import Leaf, Node, RoutingTree
+from exact.cbs import settle
+from exact.columns import NodeRows
+from exact.priced import solve_priced
+from mrta.generate import generate_instance
+from mrta.grid import UNREACHABLE
+from mrta.routing_bound import routing_optimum
+from mrta.solution import Status
+
+
+def tree_of(inst: mrta.Instance, incumbent: float = math.inf, ng: int = 8) -> RoutingTree:
+    return RoutingTree(inst.paths.matrix, n_tasks=inst.n_tasks, service=inst.service_time,
+                       battery=inst.battery, robots=inst.robots,
+                       robots_lower=inst.robots_lower_bound(), fixed_cost=inst.fixed_cost,
+                       distance_cost=inst.distance_cost, unreachable=UNREACHABLE,
+                       incumbent=incumbent, ng_size=ng)
+
+
+def optima() -> dict[str, float]:
+    with open(INSTANCES / "optima.csv") as f:
+        return {row["instance"]: float(row["optimum"]) for row in csv.DictReader(f)}
+
+
+def instance_named(name: str) -> mrta.Instance:
+    return mrta.read_instance(sorted(INSTANCES.glob(f"**/{name}.toml"))[0])
+
+
+def test_labelling_with_full_ng_sets_finds_the_cheapest_elementary_route():
+    """Against enumeration of every elementary route, with random duals: the least reduced
+    cost is exact (full ng-sets) and a lower bound with small ng-sets."""
+    inst = generate_instance(size=(8, 8), tasks=7, robots=7, battery=30, seed=3)
+    rng = np.random.default_rng(0)
+    for ng in (7, 2):
+        tree = tree_of(inst, ng=ng)
+        pr = tree.pricer
+        for _ in range(3):
+            duals = rng.uniform(0, 30, inst.n_tasks)
+            carc = pr.arc_costs(duals)
+            allowed = pr.exists.copy()
+            comp = pr.completion(carc, allowed)
+            _, _, least, complete = pr.price(carc, allowed, comp, inst.fixed_cost,
+                                             relaxed=False, tol=-1e9)
+            assert complete
+            brute = math.inf
+            for k in range(1, inst.n_tasks + 1):
+                for route in itertools.permutations(range(1, inst.n_tasks + 1), k):
+                    stops = [0, *route, 0]
+                    if sum(int(pr.tarc[a, b]) for a, b in itertools.pairwise(stops)) > \
+                            inst.battery:
+                        continue
+                    brute = min(brute, inst.fixed_cost + sum(
+                        carc[a, b] for a, b in itertools.pairwise(stops)))
+            q = pr.bound(carc, allowed, comp, inst.fixed_cost)
+            assert q <= least + 1e-9
+            if ng == 7:
+                assert least == pytest.approx(brute)
+            else:
+                assert least <= brute + 1e-9
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_column_generation_bound_is_below_the_routing_optimum(seed, monkeypatch):
+    """Each iteration's Lagrangian/Farley bound, and the converged LP, never exceed the
+    routing relaxation's optimum (Held-Karp)."""
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=11, robots=11,
+                             battery=40, seed=seed)
+    optimum = routing_optimum(inst).cost
+    tree = tree_of(inst)
+    seen = []
+    real = tree.dual_bound
+
+    def spy(z, least, cap):
+        b = real(z, least, cap)
+        seen.append(b)
+        return b
+
+    monkeypatch.setattr(tree, "dual_bound", spy)
+    res = tree.solve_node(Node(-math.inf, 0, NodeRows((tree.robots_lower, tree.robots))), None)
+    assert res.converged and seen
+    assert max(seen) <= optimum + 1e-6 and res.bound <= optimum + 1e-6
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_branch_and_price_finds_the_routing_optimum(seed):
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=10, robots=10,
+                             battery=36, seed=seed)
+    tree = tree_of(inst)
+    values = []
+
+    def leaf(lf: Leaf) -> float:
+        values.append(lf.value)
+        tree.improve(lf.value)
+        return lf.value
+
+    bound, finished, _ = tree.run(leaf, None)
+    optimum = routing_optimum(inst).cost
+    assert finished and min(values) == pytest.approx(optimum) and bound == pytest.approx(optimum)
+
+
+@pytest.mark.parametrize("name", sorted(optima()))
+def test_branch_and_price_reproduces_every_small_optimum(name):
+    """The path used beyond 16 tasks, run on the small instances: collisions, detours,
+    waits, swaps and the rule variants; the bound-only bound is never above the optimum."""
+    inst = instance_named(name)
+    sol = solve_priced(inst, time.perf_counter(), 30.0, None, None, False, {})
+    assert mrta.validate(inst, sol).feasible
+    assert sol.bound <= optima()[name] + 1e-6 <= sol.objective + 2e-6
+    if getattr(inst, "pass_through", True):  # the CBS low level models pass-through only
+        assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(optima()[name])
+    only = solve_priced(inst, time.perf_counter(), 30.0, None, None, True, {})
+    assert only.bound <= optima()[name] + 1e-6 and only.proof is None
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_bound_is_never_above_a_plan_or_the_milp(seed):
+    """Bound-only bounds against hga's plans and the MILP's proven optimum, on instances the
+    MILP solves."""
+    import milp
+    from heuristics import hga
+
+    inst = generate_instance(size=(5, 5), tasks=4, robots=2, battery=16, seed=seed)
+    only = solve_priced(inst, time.perf_counter(), 20.0, None, None, True, {})
+    for s in range(1, 4):
+        assert only.bound <= float(hga.solve(inst, seed=s).objective) + 1e-6
+    exact_milp = milp.solve(inst, time_limit=30)
+    if exact_milp.status == Status.OPTIMAL:
+        assert only.bound <= float(exact_milp.objective) + 1e-6
+
+
+def test_conflict_based_search_prices_an_unavoidable_collision(small):
+    """corridor-3x3: the robots must meet in the corridor; the search accepts and pays it."""
+    inst = small["corridor-3x3"]
+    first = routing_optimum(inst)
+    cost, paths, proven = settle(inst, first.routes, math.inf, None)
+    assert proven and paths is not None and cost == pytest.approx(146.4)
+
+
+def test_a_time_limit_in_branch_and_price_keeps_a_proven_bound():
+    """60 tasks, 4 s: the time limit holds loosely (the benchmark measures it), the result is
+    feasible with a proven bound below the plan, and the message says what was proven."""
+    from conftest import shared_map
+
+    import exact
+
+    inst = generate_instance(map_path=shared_map("random-32-32-20.map"), tasks=60, robots=60,
+                             battery=120, seed=1)
+    t0 = time.perf_counter()
+    sol = exact.solve(inst, time_limit=4.0)
+    assert time.perf_counter() - t0 < 4.0 * 1.1 + 4
+    assert sol.status == Status.FEASIBLE and sol.proof is None
+    assert sol.bound is not None and 0 < sol.bound <= sol.objective
+    assert "not proven" in sol.stats["message"] and "bound" in sol.stats["message"]
+    assert mrta.validate(inst, sol).feasible
