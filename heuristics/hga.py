@@ -61,6 +61,21 @@ class HybridEvaluator:
         return hit
 
 
+def nearest_tour(inst: Instance) -> list[int]:
+    """A giant tour by nearest neighbour from the depot: a constructive first individual whose
+    split is usually fleet-feasible where random permutations are not (hundreds of tasks)."""
+    d = inst.paths.matrix
+    left = np.ones(inst.n_tasks + 1, dtype=bool)
+    left[0] = False
+    order, here = [], 0
+    for _ in range(inst.n_tasks):
+        row = np.where(left, d[here], np.iinfo(np.int64).max)
+        here = int(np.argmin(row))
+        order.append(here)
+        left[here] = False
+    return order
+
+
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
           params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
           on_progress: OnProgress | None = None, **overrides: Any) -> Solution:
@@ -81,7 +96,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         deadline = t0 + 0.75 * time_limit
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
     report = progress_reporter(instance, "hga", seed, evaluate.paper.book, on_progress)
-    result = search.run(stop, report, deadline=deadline)
+    result = search.run(stop, report, deadline=deadline, starts=[nearest_tour(instance)])
     pool = sorted({x.routes: x for x in [result.best, *result.population] if x.feasible}.values(),
                   key=lambda x: x.fitness)[:candidates]
     best: tuple[float, Routes, list[list[int]]] | None = None

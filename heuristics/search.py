@@ -8,7 +8,7 @@ selects, recombines, mutates and keeps the elite.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -97,14 +97,20 @@ class GeneticSearch:
         return self._eval(self.rng.permutation(np.arange(1, self.n + 1)))
 
     def run(self, stop: Stop, on_generation: Callable[[int, Individual], None] | None = None,
-            deadline: float | None = None) -> SearchResult:
+            deadline: float | None = None, starts: Sequence[Sequence[int]] = ()
+            ) -> SearchResult:
         """Evolve until ``stop`` says so; past ``deadline`` (a ``time.perf_counter`` value) the
         generation under way is cut short and the search ends. ``on_generation`` sees the
-        best individual after every generation."""
+        best individual after every generation, and the first individual at once (a plan
+        early). ``starts`` are permutations put into the first population before the random
+        ones (a constructive start)."""
         t0 = time.perf_counter()
         stop.reset()
         p = self.params
-        pop = [self._random()]
+        pop = [self._eval(np.asarray(perm)) for perm in list(starts)[: p.population]] \
+            or [self._random()]
+        if on_generation:
+            on_generation(0, min(pop, key=lambda x: x.fitness))
         while len(pop) < p.population and not _past(deadline):
             pop.append(self._random())
         if len(pop) < p.population:  # out of time: the first generation is what there is
