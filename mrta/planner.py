@@ -26,6 +26,7 @@ from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 from mrta.routes import PathBook, route_moves
 from mrta.solution import Route, Solution, Status
+from mrta.stagger import stagger
 from mrta.validate import certify
 
 EPS = 1e-7  # per time step: among equal costs, return earlier
@@ -328,12 +329,15 @@ def total_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
 
 def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
                      book: PathBook | None = None, deadline: float | None = None) -> Solution:
-    """Routes (task points 1..n, in order) along shortest legs, re-planned by the space-time
-    planner where those legs collide (until ``deadline``, a ``time.perf_counter`` value, if
+    """Routes (task points 1..n, in order) along shortest legs, departures staggered where
+    waits are allowed (:mod:`mrta.stagger`), re-planned by the space-time planner where they
+    still collide (until ``deadline``, a ``time.perf_counter`` value, if
     given); checked by the validator (objective = its cost)."""
     book = book or PathBook(inst)
     cells = [[inst.tasks[j - 1] for j in r] for r in routes]
     paths = [book.path(r) for r in routes]
+    if total_collisions(inst, paths):
+        paths = stagger(inst, paths)  # waits at the depot first: free, and cheap to find
     if total_collisions(inst, paths):
         paths = plan_all(inst, cells, paths, deadline=deadline)
     return certify(inst, Solution(inst.name, method, Status.FEASIBLE, [

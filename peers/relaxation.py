@@ -9,7 +9,8 @@ same way for every peer:
    from the call, so building the model counts); the paths get the rest;
 2. the routes' cell paths: shortest legs first (checked by the validator: a plan exists from
    here on), then the robots in collision, most collisions first, are re-planned one at a
-   time against all the others by the core's :func:`mrta.planner.plan_all`, until none
+   time against all the others by the core's :func:`mrta.planner.planned_solution` (which
+   first staggers departures where waits are allowed), until none
    collides or the deadline comes (a re-planning is started only when the previous one's
    duration still fits);
 3. the validator certifies the final plan (status ``feasible``, never ``optimal``: a peer
@@ -32,7 +33,7 @@ import numpy as np
 from mrta.errors import MrtaError
 from mrta.export import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.instance import Instance
-from mrta.planner import plan_all
+from mrta.planner import planned_solution
 from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
 from mrta.solution import Route, Solution, Status
@@ -189,12 +190,9 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
                              robots=legs.robots_used, collisions=legs.collisions,
                              plan=lambda: legs))
     started = time.perf_counter()
-    paths = plan_all(instance, [list(r.tasks) for r in legs.routes],
-                     [list(r.path) for r in legs.routes], deadline=budget.deadline)
-    replanned = sum(list(p) != list(r.path) for p, r in zip(paths, legs.routes, strict=True))
-    sol = certify(instance, Solution(
-        instance.name, method, Status.FEASIBLE,
-        [Route(r.tasks, tuple(p)) for r, p in zip(legs.routes, paths, strict=True)], seed=seed))
+    sol = planned_solution(instance, routes, method, book, deadline=budget.deadline)
+    sol.seed = seed
+    replanned = sum(r.path != q.path for r, q in zip(sol.routes, legs.routes, strict=True))
     stats.update(planning_s=time.perf_counter() - started, replanned=replanned)
     sol.stats = stats
     sol.runtime_s = budget.elapsed()
