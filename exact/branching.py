@@ -78,6 +78,8 @@ class RoutingTree:
         out_in = np.where(exists[0, 1:] & exists[1:, 0],
                           self.pricer.moves[0, 1:] + self.pricer.moves[1:, 0], np.inf)
         self.c_min = self.fixed + self.dc * float(out_in.min())
+        into = np.where(exists, self.pricer.moves, np.inf)[:, 1:].min(axis=0)
+        self.moves_floor = float(into.sum())
         # every routing value is a multiple of the gcd of the fixed and the distance cost
         self.grain = 0.0
         if float(fixed_cost).is_integer() and float(distance_cost).is_integer():
@@ -99,7 +101,9 @@ class RoutingTree:
         """At most this many routes in any solution of the node cheaper than the incumbent."""
         hi = rows.fleet[1]
         if self.fixed > 0 and math.isfinite(self.ub):
-            hi = min(hi, math.floor(self.ub / self.fixed + 1e-9))
+            # k routes cost at least k fixed costs plus every task's cheapest way in
+            hi = min(hi, math.floor((self.ub - self.dc * self.moves_floor) / self.fixed
+                                    + 1e-9))
         return max(hi, 0)
 
     def dual_bound(self, z: float, least_rc: float, cap: int) -> float:
@@ -138,8 +142,10 @@ class RoutingTree:
                 if deadline is not None and (time.perf_counter() >= deadline - 0.05
                                              or "ime limit" in m.status()):
                     return NodeResult(bound, False, False, timed_out=True)
-                raise RuntimeError(f"the routing master LP stopped with HiGHS status "
-                                   f"{m.status()!r}")
+                # no claim from HiGHS: the node keeps the bound proven so far
+                self.stats["lp_failures"] = self.stats.get("lp_failures", 0) + 1
+                self.stats["lp_status"] = m.status()
+                return NodeResult(bound, False, False)
             self.stats["cg_iterations"] += 1
             z, x, y = m.values()
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
@@ -169,7 +175,7 @@ class RoutingTree:
                 self.stats["pricing_s"] += time.perf_counter() - t0
                 if not new:
                     pruned = self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub)
-                    if (complete and not pruned and escalations < 6
+                    if (complete and not pruned and escalations < 3
                             and m.artificial_sum(x) > 1e-9):
                         m.scale_artificials(10.0)  # the LP leans on them: dearer, again
                         escalations += 1
@@ -202,7 +208,8 @@ class RoutingTree:
                 on_bound(min(node.bound, unresolved))
             self.stats["nodes"] += 1
             res = self.solve_node(node, deadline)
-            if not fleet_only and (self.stats["nodes"] in (1, 5) or self.stats["nodes"] % 40 == 0):
+            if not fleet_only and (self.stats["nodes"] in (1, 10)
+                                   or self.stats["nodes"] % 100 == 0):
                 self.dive(leaf, deadline)
             if res.timed_out:
                 heap.append(Node(res.bound, 0, node.rows))
@@ -213,7 +220,8 @@ class RoutingTree:
             child_bound = res.bound
             if not res.converged:  # the labelling's cap: this region keeps its bound
                 unresolved = min(unresolved, res.bound)
-                message = "the pricing hit its label limit at a node: its bound is kept"
+                message = ("a node's column generation stopped short (label limit or LP status): "
+                           "its bound is kept")
                 continue
             assert res.x is not None
             x = self.master.route_x(res.x)

@@ -64,6 +64,9 @@ class RouteMaster:
         with quiet(True):  # HiGHS prints a banner from C++ when it starts
             h = highspy.Highs()
         h.setOptionValue("output_flag", False)
+        # re-solved from the last basis after every change: presolve would throw it away
+        h.setOptionValue("presolve", "off")
+        h.setOptionValue("solver", "simplex")
         if threads:
             h.setOptionValue("threads", threads)
         self.inf = highspy.kHighsInf
@@ -176,8 +179,9 @@ class RouteMaster:
         """Solve the LP; True if HiGHS says optimal."""
         import highspy
 
+        # HiGHS compares its limit with the run time summed over every run of this object
         self.h.setOptionValue("time_limit", float("inf") if time_limit is None
-                              else max(time_limit, 0.01))
+                              else self.h.getRunTime() + max(time_limit, 0.01))
         self.h.run()
         return bool(self.h.getModelStatus() == highspy.HighsModelStatus.kOptimal)
 

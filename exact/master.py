@@ -68,7 +68,9 @@ class Master:
         status, e.g. a memory limit or an error, named there: no claim either way)."""
         import highspy
 
-        self.h.setOptionValue("time_limit", float("inf") if time_limit is None else time_limit)
+        # HiGHS compares its limit with the run time summed over every run of this object
+        self.h.setOptionValue("time_limit", float("inf") if time_limit is None
+                              else self.h.getRunTime() + time_limit)
         self.h.run()
         self.iterations += 1
         status = self.h.getModelStatus()

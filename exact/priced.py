@@ -32,8 +32,8 @@ def ng_size(n_tasks: int) -> int:
 def solve_priced(inst: Instance, t0: float, time_limit: float | None,
                  on_progress: OnProgress | None, threads: int | None, bound_only: bool,
                  stats: dict[str, Any]) -> Solution:
-    """Branch-and-price (or, with ``bound_only``, column generation with fleet branching):
-    the proven bound, and the plan proven optimal or the best one found."""
+    """Branch-and-price: the proven bound, and the plan proven optimal or the best one found
+    (with ``bound_only``: the bound within the time limit, no collision sub-problem)."""
     from heuristics import hga
 
     deadline = None if time_limit is None else t0 + time_limit
@@ -78,7 +78,10 @@ def solve_priced(inst: Instance, t0: float, time_limit: float | None,
         if cost < best_cost - 1e-9:
             best, best_cost = planned, cost
             report(planned)
-        if not exact:
+        if not exact and bound_only:  # no proof search: the partition keeps its value
+            open_bound = min(open_bound, lf.value)
+            cost = lf.value
+        elif not exact:
             try:
                 if not getattr(inst, "pass_through", True):
                     raise GiveUp("the low level does not model the no-pass-through rule")
@@ -101,7 +104,9 @@ def solve_priced(inst: Instance, t0: float, time_limit: float | None,
         seen[key] = cost
         return cost
 
-    bound, finished, message = tree.run(leaf, deadline, fleet_only=bound_only)
+    # bound_only: the same tree until the time limit (each open node's bound only rises),
+    # with no collision sub-problem at the leaves
+    bound, finished, message = tree.run(leaf, deadline)
     stats.update(tree.stats)
     bound = min(bound, open_bound, best_cost)
     runtime = time.perf_counter() - t0
@@ -112,8 +117,9 @@ def solve_priced(inst: Instance, t0: float, time_limit: float | None,
                         stats=stats)
     status, proof = Status.FEASIBLE, None
     if bound_only:
-        stats["message"] = (f"bound only: column generation with fleet branching proves "
-                            f"{bound:g}; the plan is hga's best, not searched further")
+        stats["message"] = (f"bound only: branch-and-price on the routing relaxation proves "
+                            f"{bound:g} (no collision sub-problem); the plan is the best at "
+                            "hand, not proven")
     elif best_cost - bound <= TOL * max(1.0, best_cost):
         status, proof = Status.OPTIMAL, "decomposition"
         stats["message"] = ("proven optimal by branch-and-price on the routing relaxation "

@@ -16,7 +16,7 @@ cheapest such route.
   larger (time, cost) and a subset (memory): every extension of B is an extension of A, no
   dearer.
 - **Completion bounds.** ``completion[j, r]`` is the cheapest way from j (served) home within r
-  steps over q-routes (walks, repeats allowed): a lower bound on every completion, by dynamic
+  steps over q-routes (walks without 2-cycles): a lower bound on every completion, by dynamic
   programming over the remaining battery. A label that cannot reach a negative reduced cost is
   dropped; the same table from the depot bounds the cheapest route at once (``q_route_bound``),
   which is what makes every master iteration give a Lagrangian bound even before the labelling
@@ -50,22 +50,29 @@ MAX_COMPLETION_STEPS = 20_000  # above this battery, no completion table (memory
 def completion_table(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray,
                      horizon: int) -> np.ndarray:
     """``comp[j, r]``: the least reduced cost from task j (served) back to the depot within r
-    steps, over walks (a q-route relaxation); inf where the depot cannot be reached."""
+    steps, over walks without 2-cycles (q-routes that never go i -> k -> i); inf where the
+    depot cannot be reached. Best and second-best successors per state keep the 2-cycles out.
+    """
     n1 = tarc.shape[0]
     comp = np.full((n1, horizon + 1), INF)
+    second = np.full((n1, horizon + 1), INF)
+    succ = np.full((n1, horizon + 1), -1, dtype=np.int64)
     for r in range(horizon + 1):
         for j in range(1, n1):
-            best = INF
+            best, nxt, runner = INF, -1, INF
             if allowed[j, 0] and tarc[j, 0] <= r:
-                best = carc[j, 0]
+                best, nxt = carc[j, 0], 0
             for k in range(1, n1):
                 if k != j and allowed[j, k]:
                     t = tarc[j, k]
                     if t <= r:
-                        v = carc[j, k] + comp[k, r - t]
+                        rest = comp[k, r - t] if succ[k, r - t] != j else second[k, r - t]
+                        v = carc[j, k] + rest
                         if v < best:
-                            best = v
-            comp[j, r] = best
+                            best, nxt, runner = v, k, best
+                        elif v < runner:
+                            runner = v
+            comp[j, r], succ[j, r], second[j, r] = best, nxt, runner
     return comp
 
 
@@ -93,10 +100,18 @@ def _grow(a: np.ndarray, size: int) -> np.ndarray:
 @njit(cache=True)
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
-          relaxed: bool, max_labels: int, max_routes: int,
-          tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool]:
+          relaxed: bool, max_labels: int, max_routes: int, tol: float, half: int,
+          prize: np.ndarray, service: int
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool]:
     """Labelling over ng-routes. Returns (route costs, route lengths, route tasks flattened,
     labels made, least reduced cost found, complete).
+
+    Bidirectional: labels are extended only up to ``half`` steps (at least half the
+    battery); a route is then either one label going home or a label at i (at most ``half``
+    steps) joined by the arc i -> j to a label at j read backwards (moves and services are
+    symmetric, so a label from the depot to j is also a way from j home). Every elementary
+    route splits so at its last task within ``half`` steps; joins need disjoint memories.
+    ``prize[j]`` is task j's dual (counted in both halves of a join, so given back once).
 
     ``complete`` is True when the search ran to the end with exact dominance (``relaxed``
     False) and under ``max_labels``: then the least reduced cost is exact over ng-routes (or
@@ -114,6 +129,9 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     alive = np.empty(cap, dtype=np.bool_)
     ncap = 16
     at = np.empty((n1, ncap), dtype=np.int64)
+    at_t = np.empty((n1, ncap), dtype=np.int64)
+    at_c = np.empty((n1, ncap), dtype=np.float64)
+    at_m = np.empty((n1, ncap), dtype=np.int64)
     cnt = np.zeros(n1, dtype=np.int64)
     lnode[0], ltime[0], lcost[0], lmask[0], lpar[0], alive[0] = 0, 0, start_cost, 0, -1, True
     nl = 1
@@ -122,6 +140,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
 
     rcost = np.full(max_routes, INF)
     rlab = np.full(max_routes, -1, dtype=np.int64)
+    rlab2 = np.full(max_routes, -1, dtype=np.int64)
     nroutes = 0
     worst = 0  # slot of the dearest kept route
     best_rc = INF
@@ -146,6 +165,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                 elif rc < rcost[worst]:
                     rcost[worst], rlab[worst] = rc, li
                     worst = int(np.argmax(rcost))
+        if t > half:
+            continue  # beyond half way: a backward half only
         for j in range(1, n1):
             if j == i or not allowed[i, j]:
                 continue
@@ -173,24 +194,22 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                     p = pos[i, node]
                     if p >= 0 and (m >> p) & 1:
                         nm |= np.int64(1) << q
-            # dominance against the labels at j
+            # dominance against the labels at j (their time, cost and memory kept beside
+            # the list, so the scan reads contiguous memory)
             dominated = False
             k = 0
+            row_t, row_c, row_m = at_t[j], at_c[j], at_m[j]
             while k < cnt[j]:
-                o = at[j, k]
-                if not alive[o]:  # compact as we go
-                    cnt[j] -= 1
-                    at[j, k] = at[j, cnt[j]]
-                    continue
-                om = lmask[o]
-                if ltime[o] <= nt and lcost[o] <= nc + 1e-12 and (
-                        relaxed or (om & ~nm) == 0):
+                ot, oc, om = row_t[k], row_c[k], row_m[k]
+                if ot <= nt and oc <= nc + 1e-12 and (relaxed or (om & ~nm) == 0):
                     dominated = True
                     break
-                if nt <= ltime[o] and nc <= lcost[o] and (relaxed or (nm & ~om) == 0):
-                    alive[o] = False
-                    cnt[j] -= 1
-                    at[j, k] = at[j, cnt[j]]
+                if nt <= ot and nc <= oc and (relaxed or (nm & ~om) == 0):
+                    alive[at[j, k]] = False
+                    last = cnt[j] - 1
+                    at[j, k], row_t[k], row_c[k], row_m[k] = (
+                        at[j, last], row_t[last], row_c[last], row_m[last])
+                    cnt[j] = last
                     continue
                 k += 1
             if dominated:
@@ -209,13 +228,75 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             lnode[nl], ltime[nl], lcost[nl], lmask[nl], lpar[nl], alive[nl] = (
                 j, nt, nc, nm, li, True)
             if cnt[j] == at.shape[1]:
-                bigger = np.empty((n1, 2 * at.shape[1]), dtype=np.int64)
+                width2 = 2 * at.shape[1]
+                bigger = np.empty((n1, width2), dtype=np.int64)
                 bigger[:, : at.shape[1]] = at
                 at = bigger
+                bt = np.empty((n1, width2), dtype=np.int64)
+                bt[:, : at_t.shape[1]] = at_t
+                at_t = bt
+                bc = np.empty((n1, width2), dtype=np.float64)
+                bc[:, : at_c.shape[1]] = at_c
+                at_c = bc
+                bm = np.empty((n1, width2), dtype=np.int64)
+                bm[:, : at_m.shape[1]] = at_m
+                at_m = bm
             at[j, cnt[j]] = nl
+            at_t[j, cnt[j]], at_c[j, cnt[j]], at_m[j, cnt[j]] = nt, nc, nm
             cnt[j] += 1
             heapq.heappush(heap, (nt, nl))
             nl += 1
+    if half < battery:
+        # the joins: every label within half way, by an arc, to a label read backwards
+        # (cheapest first at each task, so a join search stops at the first too dear)
+        alive_at = [np.empty(0, dtype=np.int64) for _ in range(n1)]
+        for j in range(1, n1):
+            ids = np.empty(cnt[j], dtype=np.int64)
+            q = 0
+            for k in range(cnt[j]):
+                if alive[at[j, k]]:
+                    ids[q] = at[j, k]
+                    q += 1
+            ids = ids[:q]
+            alive_at[j] = ids[np.argsort(lcost[ids])]
+        for i in range(1, n1):
+            for a in alive_at[i]:
+                t1, c1, m1 = ltime[a], lcost[a], lmask[a]
+                if t1 > half:
+                    continue
+                for j in range(1, n1):
+                    if j == i or not allowed[i, j]:
+                        continue
+                    base = c1 - start_cost + carc[i, j] + prize[j]
+                    room = battery - t1 - tarc[i, j] + service
+                    for b in alive_at[j]:
+                        rc = base + lcost[b]
+                        if rc >= -tol and rc >= best_rc:
+                            break
+                        if ltime[b] > room:
+                            continue
+                        m2 = lmask[b]
+                        clash = False
+                        for q in range(width):
+                            if (m1 >> q) & 1:
+                                node = ng[i, q]
+                                p = pos[j, node]
+                                if p >= 0 and (m2 >> p) & 1:
+                                    clash = True
+                                    break
+                        if clash:
+                            continue
+                        if rc < best_rc:
+                            best_rc = rc
+                        if rc < -tol:
+                            if nroutes < max_routes:
+                                rcost[nroutes], rlab[nroutes], rlab2[nroutes] = rc, a, b
+                                nroutes += 1
+                                if nroutes == max_routes:
+                                    worst = int(np.argmax(rcost))
+                            elif rc < rcost[worst]:
+                                rcost[worst], rlab[worst], rlab2[worst] = rc, a, b
+                                worst = int(np.argmax(rcost))
     if relaxed:
         complete = False
     # the routes, in the order of their cost
@@ -229,10 +310,18 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
         while li > 0:
             seq.append(lnode[li])
             li = lpar[li]
-        lengths[r] = len(seq)
-        arr = np.empty(len(seq), dtype=np.int64)
-        for q in range(len(seq)):
-            arr[q] = seq[len(seq) - 1 - q]
+        forward = len(seq)
+        li = rlab2[order[r]]
+        back = []
+        while li > 0:
+            back.append(lnode[li])
+            li = lpar[li]
+        lengths[r] = forward + len(back)
+        arr = np.empty(forward + len(back), dtype=np.int64)
+        for q in range(forward):
+            arr[q] = seq[forward - 1 - q]
+        for q in range(len(back)):
+            arr[forward + q] = back[q]
         chunks.append(arr)
     total = 0
     for r in range(nroutes):
@@ -282,6 +371,9 @@ class Pricer:
         self.ng, self.pos = ng_sets(np.where(self.exists, dd, 1 << 40), ng_size)
         self.horizon = self.battery if self.battery <= MAX_COMPLETION_STEPS else 0
         self.labels = 0  # made in the last call
+        self.service = int(service)
+        self.prize = np.zeros(n1)
+        self.bidirectional = True
 
     def arc_costs(self, task_duals: np.ndarray, edge_duals: np.ndarray | None = None
                   ) -> np.ndarray:
@@ -289,6 +381,8 @@ class Pricer:
         (and of the edge's branching row)."""
         carc = self.distance_cost * self.moves
         carc[:, 1:] -= task_duals[None, :]
+        self.prize = np.zeros(self.n1)
+        self.prize[1:] = task_duals
         if edge_duals is not None:
             carc = carc - edge_duals - edge_duals.T
         return carc
@@ -313,9 +407,13 @@ class Pricer:
         found, whether that least is exact over ng-routes)."""
         use = comp is not None
         table = comp if comp is not None else np.zeros((1, 1))
+        # the heuristic (dominance without memories) runs one way: its joins would need the
+        # memories it ignores
+        half = (self.battery + 1) // 2 if self.bidirectional and not relaxed else self.battery
         costs, lengths, flat, made, best, complete = label(
             self.tarc, carc, allowed, float(start_cost), self.battery, self.ng, self.pos,
-            table, use, relaxed, max_labels, max_routes, tol)
+            table, use, relaxed, max_labels, max_routes, tol, half, self.prize,
+            self.service)
         self.labels = int(made)
         routes, at = [], 0
         for ln in lengths:
