@@ -1,11 +1,16 @@
 """The exact decomposition on generated instances of the benchmark maps.
 
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
+        [--parts small,large,bounds]
 
-For random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1, with 8 to 16 tasks
-(seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks): status, proof
-(how an optimum is proven), cost, bound, gap, iterations, MILP calls and seconds, then the
-largest task count proven optimal within the time limit on each map.
+small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 with 8 to 16
+tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks) within
+--time-limit. large (issue 12's targets): 24 tasks on room-32-32-4 (60 s), 30 on
+warehouse-10-20-10-2-1 with waits (120 s), 40 on random-32-32-20 (120 s), by branch-and-price.
+bounds: bound_only on random-32-32-20 with 100, 200 and 400 tasks (120 s): the proven bound's
+ratio to the best known cost (the plan's). Columns: status, proof, cost, bound, gap, robots,
+collisions, iterations (partitions up to 16 tasks, column-generation iterations beyond), nodes,
+seconds; then the largest task count proven optimal on each map.
 """
 
 from __future__ import annotations
@@ -24,35 +29,64 @@ MAPS = {"random-32-32-10.map": 120, "room-32-32-4.map": 120, "maze-32-32-2.map":
         "warehouse-10-20-10-2-1.map": 300}
 
 
+LARGE = [("room-32-32-4.map", 24, 120, False, 60.0),
+         ("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0),
+         ("random-32-32-20.map", 40, 120, False, 120.0)]
+BOUNDS = [("random-32-32-20.map", n, 120, False, 120.0) for n in (100, 200, 400)]
+
+
+def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
+        bound_only: bool = False) -> tuple[list[object], mrta.Solution, float]:
+    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
+                             seed=seed, allow_wait=wait)
+    t0 = time.perf_counter()
+    sol = exact.solve(inst, time_limit=limit, bound_only=bound_only)
+    seconds = time.perf_counter() - t0
+    if sol.status.has_solution and not mrta.validate(inst, sol).feasible:
+        raise SystemExit(f"{inst.name}: invalid solution")
+    print(f"  {name} {n} tasks{' waits' if wait else ''}: {sol.status} {sol.objective} bound "
+          f"{sol.bound} ({seconds:.1f} s) {sol.stats.get('message', '')}", file=sys.stderr,
+          flush=True)
+    iterations = sol.stats.get("cg_iterations", sol.stats.get("iterations"))
+    row = [name, f"{n}{' w' if wait else ''}", limit, str(sol.status), sol.proof, sol.objective,
+           sol.bound, None if sol.gap is None else f"{100 * sol.gap:.2f}%", sol.robots_used,
+           sol.collisions, iterations, sol.stats.get("nodes"), round(seconds, 2)]
+    return row, sol, seconds
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tasks", default="8,10,12,14,16")
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--parts", default="small,large,bounds")
     args = ap.parse_args()
-    rows, largest = [], {}
-    for name, battery in MAPS.items():
-        for n in [int(x) for x in args.tasks.split(",")]:
-            inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n,
-                                     battery=battery, seed=args.seed)
-            t0 = time.perf_counter()
-            sol = exact.solve(inst, time_limit=args.time_limit)
-            seconds = time.perf_counter() - t0
-            if sol.status.has_solution and not mrta.validate(inst, sol).feasible:
-                raise SystemExit(f"{inst.name}: invalid solution")
-            if sol.status == mrta.Status.OPTIMAL and seconds <= args.time_limit:
-                largest[name] = max(largest.get(name, 0), n)
-            print(f"  {name} {n} tasks: {sol.status} {sol.objective} bound {sol.bound} "
-                  f"({seconds:.1f} s)", file=sys.stderr, flush=True)
-            rows.append([name, n, str(sol.status), sol.proof, sol.objective, sol.bound,
-                         None if sol.gap is None else f"{100 * sol.gap:.2f}%",
-                         sol.robots_used, sol.collisions, sol.stats.get("iterations"),
-                         sol.stats.get("milp_calls"), round(seconds, 2)])
-    print_table(["map", "tasks", "status", "proof", "cost", "bound", "gap", "robots", "collisions",
-                 "iterations", "milp calls", "seconds"], rows)
-    for name in MAPS:
-        print(f"{name}: largest task count proven optimal within {args.time_limit:g} s: "
-              f"{largest.get(name, 'none')}")
+    parts = set(args.parts.split(","))
+    rows, largest, ratios = [], {}, []
+    cases = []
+    if "small" in parts:
+        cases += [(name, int(n), battery, False, args.time_limit) for name, battery in MAPS.items()
+                  for n in args.tasks.split(",")]
+    if "large" in parts:
+        cases += LARGE
+    for name, n, battery, wait, limit in cases:
+        row, sol, seconds = run(name, n, battery, wait, limit, args.seed)
+        rows.append(row)
+        if sol.status == mrta.Status.OPTIMAL and seconds <= limit:
+            largest[name] = max(largest.get(name, 0), n)
+    if "bounds" in parts:
+        for name, n, battery, wait, limit in BOUNDS:
+            row, sol, _ = run(name, n, battery, wait, limit, args.seed, bound_only=True)
+            rows.append(row)
+            if sol.bound is not None and sol.objective:
+                ratios.append((n, sol.bound / sol.objective, sol.objective))
+    print_table(["map", "tasks", "limit", "status", "proof", "cost", "bound", "gap", "robots",
+                 "collisions", "iterations", "nodes", "seconds"], rows)
+    for name in sorted(largest):
+        print(f"{name}: largest task count proven optimal within its limit: {largest[name]}")
+    for n, ratio, best in ratios:
+        print(f"random-32-32-20 {n} tasks: proven bound / best known cost ({best:g}) = "
+              f"{ratio:.4f}")
 
 
 if __name__ == "__main__":
