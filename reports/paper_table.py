@@ -23,7 +23,9 @@ def main() -> None:
           "(seeds 1-30) on the same depot, tasks and costs with **every cell free**, since the "
           "gray cells are lost from our copy of the paper. Free cells make legs shorter, so two "
           "robots suffice and every figure is lower; the run times differ by language and "
-          "machine as well.\n")
+          "machine as well. docs/paper.md checks the paper's figures against each other (its "
+          "routes V1-V3 need at least 87 moves on any layout, so they cost at least 354, not "
+          "340), and `sensitivity.md` solves the case on layouts with gray cells.\n")
     print("| quantity | statistic | paper GA | ga (ours) | hga (ours) |")
     print("| --- | --- | --- | --- | --- |")
     ours = {m: {r[0]: r[1:] for r in runs_statistics(pd.read_csv(folder / f"{m}-runs.csv"))}

@@ -17,7 +17,7 @@ from conftest import INSTANCES
 import exact
 import milp
 import mrta
-from heuristics import ga, hga
+from heuristics import hga
 from milp import Options, build
 from milp.model import estimate
 from mrta.generate import generate_instance
@@ -66,7 +66,7 @@ def test_the_variants_default_to_specs_rules_and_are_written_only_when_set(paper
 
 
 def test_a_variant_built_in_code_is_checked_like_a_file(paper):
-    with pytest.raises(mrta.InstanceError, match="tasks.pass_through: expected true or false"):
+    with pytest.raises(mrta.InstanceError, match=r"tasks\.pass_through: expected true or false"):
         dataclasses.replace(paper, pass_through="no")
 
 
