@@ -24,6 +24,23 @@ mrta animate instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper
 mrta steps instances/paper/li2017-open.toml $R/paper/exact.json --out $R/paper/exact-steps.csv
 python $R/paper_table.py $R/paper > $R/paper/table.md
 
+# 1b. The paper's published routes V1-V3 with its claims (340, 3 robots, 80 moves, no collision),
+#     checked under SPEC's rules and under the paper's; the same routes on mrta's planner's paths;
+#     then the sensitivity study of the lost gray cells (about 6 minutes; docs/paper.md)
+python $R/paper/paper_routes.py instances/paper/li2017-paper-routes.json \
+  $R/paper/paper-routes-planned.json
+check() {  # mrta check, where exit 1 (claims that do not hold) is the expected answer
+  echo "\$ mrta check $1 $2"
+  mrta check "$1" "$2" 2>&1 && rc=0 || rc=$?
+  [ "$rc" -le 1 ] && echo
+}
+{
+  check instances/paper/li2017-open.toml instances/paper/li2017-paper-routes.json
+  check instances/paper/li2017-open-paper-rules.toml instances/paper/li2017-paper-routes.json
+  check instances/paper/li2017-open.toml $R/paper/paper-routes-planned.json
+} > $R/paper/paper-routes-check.txt
+python $R/sensitivity.py $R/paper
+
 # 2. The small instances: MILP and exact (proofs) against ga and hga, with gaps (checked
 #    against the exhaustive optima in instances/optima.csv) and method pairs; the corridor's
 #    optimum, whose robots collide, drawn and animated
