@@ -1,5 +1,6 @@
-"""Regenerate instances/optima.csv: the proven optimum of every instance in instances/small and
-instances/variants (the rule variants motion.corner_cutting and tasks.pass_through).
+"""Regenerate instances/optima.csv (the proven optimum of every instance in instances/small) and
+instances/variants/optima.csv (the same for the rule variants motion.corner_cutting and
+tasks.pass_through, kept apart so that instances/optima.csv stays the small set's table).
 
     python tests/make_optima.py
 
@@ -26,10 +27,13 @@ COLUMNS = ["instance", "optimum", "moves", "collisions", "proven_by"]
 
 
 def main() -> None:
-    out = HERE.parent / "instances" / "optima.csv"
+    for folder, out in (("small", HERE.parent / "instances" / "optima.csv"),
+                        ("variants", HERE.parent / "instances" / "variants" / "optima.csv")):
+        write(sorted((HERE.parent / "instances" / folder).glob("*.toml")), out)
+
+
+def write(paths: list[Path], out: Path) -> None:
     rows = []
-    paths = [p for folder in ("small", "variants")
-             for p in sorted((HERE.parent / "instances" / folder).glob("*.toml"))]
     for path in paths:
         inst = mrta.read_instance(path)
         t0 = time.perf_counter()

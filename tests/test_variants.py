@@ -32,7 +32,7 @@ BARE = {s: False for s in ("prune", "symmetry", "robot_lower_bound", "robot_uppe
 
 
 def optima() -> dict[str, float]:
-    with open(INSTANCES / "optima.csv") as f:
+    with open(INSTANCES / "variants" / "optima.csv") as f:
         return {row["instance"]: float(row["optimum"]) for row in csv.DictReader(f)}
 
 

@@ -148,10 +148,13 @@ def test_hybrid_ga_finds_the_routing_optimum_of_the_paper_instance(paper):
 
 
 def test_the_optima_table_is_the_exhaustive_searchs(small):
-    """Every row of instances/optima.csv (made by tests/make_optima.py) is recomputed: the
-    small instances and the rule variants of instances/variants."""
+    """Every row of instances/optima.csv and instances/variants/optima.csv (made by
+    tests/make_optima.py) is recomputed: the small instances and the rule variants."""
     known = optima()
+    assert set(known) == set(small)
     variants = {p.stem: mrta.read_instance(p) for p in (INSTANCES / "variants").glob("*.toml")}
+    with open(INSTANCES / "variants" / "optima.csv") as f:
+        known |= {row["instance"]: float(row["optimum"]) for row in csv.DictReader(f)}
     assert set(known) == set(small) | set(variants)
     for name, inst in {**small, **variants}.items():
         assert brute_force_optimum(inst) == pytest.approx(known[name]), name
