@@ -84,7 +84,9 @@ def cmd_info(args: argparse.Namespace) -> int:
     print(f"service time  {inst.service_time}")
     print(f"robots        {inst.robots} available, battery {inst.battery}, fixed cost "
           f"{inst.fixed_cost:g}, distance cost {inst.distance_cost:g}")
-    print(f"motion        waits {'allowed' if inst.allow_wait else 'not allowed'}")
+    print(f"motion        waits {'allowed' if inst.allow_wait else 'not allowed'}, corners "
+          f"{'may be cut' if inst.corner_cutting else 'not cut'}, task cells "
+          f"{'passable' if inst.pass_through else 'entered only to serve'}")
     print(f"collisions    {', '.join(inst.conflicts) or 'none counted'}, penalty {inst.penalty:g}")
     print(f"robots needed at least {inst.robots_lower_bound()} (battery and service time)")
     d = inst.paths.matrix
