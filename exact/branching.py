@@ -31,6 +31,11 @@ from exact.pricing import Pricer
 TOL = 1e-6
 BIG = 1 << 30  # an edge flow bound that does not bind
 MAX_LABELS = 3_000_000  # per exact pricing
+# subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
+# on random-32-32-20, 16 cuts left 40 tasks at the same bound in 120 s (624, 102 nodes instead
+# of 252), and at 100 tasks 8 cuts slowed the root so much that bound_only proved 910, not 950
+MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 0, 8, 2, 0
+SEPARATE_MAX_TASKS = 150  # triplet enumeration
 
 
 @dataclass(order=True)
@@ -149,6 +154,7 @@ class RoutingTree:
             self.stats["cg_iterations"] += 1
             z, x, y = m.values()
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
+            pr.set_cuts(m.cuts, m.cut_duals(y))
             start = self.fixed - y[m.fleet_row]
             t0 = time.perf_counter()
             comp = pr.completion(carc, allowed)
@@ -198,6 +204,7 @@ class RoutingTree:
         root = Node(-math.inf, next(seq), NodeRows((self.robots_lower, self.robots)))
         heap: list[Node] = [root]
         unresolved = math.inf  # the least bound of regions left without a proof
+        cut_rounds: dict[int, int] = {}
         message = ""
         while heap:
             node = heapq.heappop(heap)
@@ -211,12 +218,28 @@ class RoutingTree:
             if not fleet_only and (self.stats["nodes"] in (1, 10)
                                    or self.stats["nodes"] % 100 == 0):
                 self.dive(leaf, deadline)
+            if self.stats["nodes"] == 1 and not res.pruned and not res.timed_out:
+                self.cg_dive(node.rows, leaf, deadline)
             if res.timed_out:
                 heap.append(Node(res.bound, 0, node.rows))
                 message = "the time limit ran out in branch-and-price"
                 break
             if res.pruned:
                 continue
+            if (res.converged and res.x is not None and not fleet_only
+                    and len(self.master.cuts) < MAX_CUTS
+                    and self.n <= SEPARATE_MAX_TASKS and node.depth <= CUT_DEPTH
+                    and cut_rounds.get(node.seq, 0) < CUT_ROUNDS):
+                cuts = self.master.separate(res.x, min(CUTS_PER_ROUND,
+                                                       MAX_CUTS - len(self.master.cuts)))
+                if cuts:  # tighten the node's LP and solve it again
+                    for tri in cuts:
+                        self.master.add_cut(tri)
+                    self.stats["cuts"] = len(self.master.cuts)
+                    cut_rounds[node.seq] = cut_rounds.get(node.seq, 0) + 1
+                    heapq.heappush(heap, Node(res.bound, node.seq, node.rows, node.depth))
+                    self.stats["nodes"] -= 1
+                    continue
             child_bound = res.bound
             if not res.converged:  # the labelling's cap: this region keeps its bound
                 unresolved = min(unresolved, res.bound)
@@ -284,13 +307,59 @@ class RoutingTree:
         # routing values lie on the lattice; the incumbent (with penalties) need not
         return min(self.round_up(left), self.ub), finished, message
 
+    def cg_dive(self, rows: NodeRows, leaf: Callable[[Leaf], float],
+                deadline: float | None) -> None:
+        """A primal heuristic: fix the column with the largest fractional value to 1, price
+        again (heuristic labelling only), repeat until the LP is integral; its routes go to
+        ``leaf``. The node's bounds are restored afterwards by the next ``set_node``."""
+        m, pr = self.master, self.pricer
+        end = None if deadline is None else time.perf_counter() + 0.15 * (
+            deadline - time.perf_counter())
+        m.set_node(rows)
+        forbidden = set(rows.forbidden())
+        allowed = pr.exists.copy()
+        for a, b in forbidden:
+            allowed[a, b] = allowed[b, a] = False
+        t0 = time.perf_counter()
+        try:
+            for _ in range(self.n):
+                for _ in range(50):
+                    if end is not None and time.perf_counter() > end:
+                        return
+                    if not m.solve(None if end is None else end - time.perf_counter()):
+                        return
+                    z, x, y = m.values()
+                    carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
+                    pr.set_cuts(m.cuts, m.cut_duals(y))
+                    comp = pr.completion(carc, allowed)
+                    routes, _, _, _ = pr.price(carc, allowed, comp,
+                                               self.fixed - y[m.fleet_row], relaxed=True,
+                                               max_labels=200_000)
+                    if not m.add(routes, forbidden):
+                        break
+                if m.artificial_sum(x) > 1e-6 or z >= self.ub:
+                    return
+                xr = m.route_x(x)
+                frac = np.flatnonzero((xr > 1e-6) & (xr < 1 - 1e-6))
+                if not len(frac):
+                    chosen = [m.routes[k] for k in np.flatnonzero(xr > 0.5)]
+                    value = float(sum(m.route_cost(r) for r in chosen))
+                    if value < self.ub - TOL * max(1.0, self.ub):
+                        leaf(Leaf([list(r) for r in chosen], value))
+                    return
+                k = int(frac[np.argmax(xr[frac])])
+                m.h.changeColBounds(m.route_cols[k], 1.0, m.inf)
+        finally:
+            self.stats["dive_s"] = self.stats.get("dive_s", 0.0) + time.perf_counter() - t0
+
     def dive(self, leaf: Callable[[Leaf], float], deadline: float | None) -> None:
         """An incumbent from the columns so far: the restricted master as a MIP."""
-        left = 5.0 if deadline is None else 0.05 * (deadline - time.perf_counter())
+        share, cap = (0.15, 15.0) if self.stats["nodes"] <= 1 else (0.05, 5.0)
+        left = cap if deadline is None else share * (deadline - time.perf_counter())
         if left < 0.05:
             return
         t0 = time.perf_counter()
-        routes = self.master.best_partition(self.robots, min(left, 5.0), self.ub)
+        routes = self.master.best_partition(self.robots, min(left, cap), self.ub)
         self.stats["mip_s"] = self.stats.get("mip_s", 0.0) + time.perf_counter() - t0
         if routes is None:
             return

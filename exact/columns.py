@@ -90,14 +90,20 @@ class RouteMaster:
         self.with_edge: dict[Edge, list[tuple[int, int]]] = {}
         self.edge_row: dict[Edge, int] = {}
         self.n_rows = n + 1
+        self.cuts: list[tuple[int, int, int]] = []  # subset-row cuts on task triplets
+        self.cut_rows: list[int] = []
 
     def _artificial(self, row: int) -> None:
         self.h.addCol(self.big, 0.0, self.inf, 1, np.array([row], dtype=np.int32), np.ones(1))
         self.art_cols.append(self.n_cols)
         self.n_cols += 1
 
+    def _full(self, x: np.ndarray) -> np.ndarray:
+        """Primal values padded with zeros for the columns added since they were read."""
+        return x if len(x) >= self.n_cols else np.concatenate([x, np.zeros(self.n_cols - len(x))])
+
     def route_x(self, x: np.ndarray) -> np.ndarray:
-        return x[np.array(self.route_cols, dtype=np.int64)]
+        return self._full(x)[np.array(self.route_cols, dtype=np.int64)]
 
     def artificial_sum(self, x: np.ndarray) -> float:
         return float(x[np.array(self.art_cols, dtype=np.int64)].sum())
@@ -126,6 +132,10 @@ class RouteMaster:
             for e, k in edges.items():
                 if e in self.edge_row:
                     rows[self.edge_row[e]] = float(k)
+            for tri, row in zip(self.cuts, self.cut_rows, strict=True):
+                hits = sum(key.count(j) for j in tri) // 2
+                if hits:
+                    rows[row] = float(hits)
             ub = 0.0 if forbidden and any(e in forbidden for e in edges) else self.inf
             ri = np.array(list(rows), dtype=np.int32)
             self.h.addCol(self.route_cost(key), 0.0, ub, len(ri), ri,
@@ -138,6 +148,51 @@ class RouteMaster:
                 self.with_edge.setdefault(e, []).append((col, k))
             new += 1
         return new
+
+    def add_cut(self, tri: tuple[int, int, int]) -> None:
+        """The subset-row cut on a task triplet: sum_r floor(visits of tri by r / 2) x_r <= 1
+        (every integer solution visits the triplet once, so at most one route twice)."""
+        cols, vals = [], []
+        for col, key in zip(self.route_cols, self.routes, strict=True):
+            hits = sum(key.count(j) for j in tri) // 2
+            if hits:
+                cols.append(col)
+                vals.append(float(hits))
+        self.h.addRow(-self.inf, 1.0, len(cols), np.array(cols, dtype=np.int32),
+                      np.array(vals))
+        self.cuts.append(tri)
+        self.cut_rows.append(self.n_rows)
+        self.n_rows += 1
+
+    def separate(self, x: np.ndarray, most: int, threshold: float = 0.05
+                 ) -> list[tuple[int, int, int]]:
+        """The most violated subset-row cuts on triplets of tasks, by enumeration over the
+        fractional columns' counts."""
+        xr = self.route_x(x)
+        support = np.flatnonzero(xr > 1e-6)
+        if not len(support) or np.all(xr[support] > 1 - 1e-6):
+            return []
+        counts = np.zeros((self.n + 1, len(support)), dtype=np.int16)
+        for k, r in enumerate(support):
+            for j in self.routes[r]:
+                counts[j, k] += 1
+        w = xr[support]
+        tasks = np.flatnonzero(counts[1:].sum(axis=1)) + 1
+        have = set(self.cuts)
+        found: list[tuple[float, tuple[int, int, int]]] = []
+        triplets = np.array(list(itertools.combinations(tasks.tolist(), 3)), dtype=np.int64)
+        for first in range(0, len(triplets), 20_000):
+            tri = triplets[first: first + 20_000]
+            lhs = ((counts[tri[:, 0]] + counts[tri[:, 1]] + counts[tri[:, 2]]) // 2) @ w
+            for k in np.flatnonzero(lhs > 1 + threshold):
+                t3 = (int(tri[k, 0]), int(tri[k, 1]), int(tri[k, 2]))
+                if t3 not in have:
+                    found.append((float(lhs[k]), t3))
+        found.sort(reverse=True)
+        return [t for _, t in found[:most]]
+
+    def cut_duals(self, duals: np.ndarray) -> np.ndarray:
+        return duals[np.array(self.cut_rows, dtype=np.int64)] if self.cut_rows else np.zeros(0)
 
     def scale_artificials(self, factor: float) -> None:
         self.big *= factor
@@ -238,6 +293,7 @@ class RouteMaster:
 
     def flows(self, x: np.ndarray) -> dict[Edge, float]:
         out: dict[Edge, float] = {}
+        x = self._full(x)
         for k, edges in enumerate(self.edges_of):
             v = float(x[self.route_cols[k]])
             if v > 1e-9:

@@ -16,6 +16,7 @@ from mrta.instance import Instance
 from mrta.planner import planned_solution
 from mrta.progress import OnProgress, Progress
 from mrta.routes import PathBook
+from mrta.routing_bound import simple_bound
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
@@ -108,7 +109,8 @@ def solve_priced(inst: Instance, t0: float, time_limit: float | None,
     # with no collision sub-problem at the leaves
     bound, finished, message = tree.run(leaf, deadline)
     stats.update(tree.stats)
-    bound = min(bound, open_bound, best_cost)
+    # the count bound holds too, and is the better one while column generation is young
+    bound = min(max(bound, simple_bound(inst)), open_bound, best_cost)
     runtime = time.perf_counter() - t0
     if best is None:
         stats["message"] = (message or "no plan found") + f"; proven bound {bound:g}"

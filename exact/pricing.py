@@ -101,7 +101,7 @@ def _grow(a: np.ndarray, size: int) -> np.ndarray:
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
           relaxed: bool, max_labels: int, max_routes: int, tol: float, half: int,
-          prize: np.ndarray, service: int
+          prize: np.ndarray, service: int, cut_of: np.ndarray, cut_pen: np.ndarray
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool]:
     """Labelling over ng-routes. Returns (route costs, route lengths, route tasks flattened,
     labels made, least reduced cost found, complete).
@@ -112,6 +112,11 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     symmetric, so a label from the depot to j is also a way from j home). Every elementary
     route splits so at its last task within ``half`` steps; joins need disjoint memories.
     ``prize[j]`` is task j's dual (counted in both halves of a join, so given back once).
+
+    Subset-row cuts (Jepsen et al. 2008) on task triplets: ``cut_of[j]`` has bit k set if
+    task j is in cut k, ``cut_pen[k] >= 0`` is minus its dual. A label keeps the parity of its
+    visits to each cut; every second visit pays the penalty. Dominance then needs the cost
+    plus the penalties the dominating label may still pay where the other would not.
 
     ``complete`` is True when the search ran to the end with exact dominance (``relaxed``
     False) and under ``max_labels``: then the least reduced cost is exact over ng-routes (or
@@ -125,6 +130,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     ltime = np.empty(cap, dtype=np.int64)
     lcost = np.empty(cap, dtype=np.float64)
     lmask = np.empty(cap, dtype=np.int64)
+    lcut = np.zeros(cap, dtype=np.int64)
     lpar = np.empty(cap, dtype=np.int64)
     alive = np.empty(cap, dtype=np.bool_)
     ncap = 16
@@ -132,6 +138,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     at_t = np.empty((n1, ncap), dtype=np.int64)
     at_c = np.empty((n1, ncap), dtype=np.float64)
     at_m = np.empty((n1, ncap), dtype=np.int64)
+    at_b = np.empty((n1, ncap), dtype=np.int64)
+    n_cuts = cut_pen.shape[0]
     cnt = np.zeros(n1, dtype=np.int64)
     lnode[0], ltime[0], lcost[0], lmask[0], lpar[0], alive[0] = 0, 0, start_cost, 0, -1, True
     nl = 1
@@ -152,6 +160,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
         i = lnode[li]
         c = lcost[li]
         m = lmask[li]
+        cb = lcut[li]
         if i != 0 and allowed[i, 0] and t + tarc[i, 0] <= battery:  # home: a route
             rc = c + carc[i, 0]
             if rc < best_rc:
@@ -178,6 +187,15 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             if nt > battery:
                 continue
             nc = c + carc[i, j]
+            nb = cb
+            if n_cuts:
+                hit = cut_of[j]
+                fire = hit & cb
+                if fire:
+                    for q in range(n_cuts):
+                        if (fire >> q) & 1:
+                            nc += cut_pen[q]
+                nb = cb ^ hit
             if use_comp:
                 if nc + comp[j, battery - nt] >= -tol:
                     continue
@@ -198,19 +216,35 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             # the list, so the scan reads contiguous memory)
             dominated = False
             k = 0
-            row_t, row_c, row_m = at_t[j], at_c[j], at_m[j]
+            row_t, row_c, row_m, row_b = at_t[j], at_c[j], at_m[j], at_b[j]
             while k < cnt[j]:
-                ot, oc, om = row_t[k], row_c[k], row_m[k]
+                ot, oc, om, ob = row_t[k], row_c[k], row_m[k], row_b[k]
                 if ot <= nt and oc <= nc + 1e-12 and (relaxed or (om & ~nm) == 0):
-                    dominated = True
-                    break
+                    extra = 0.0
+                    if n_cuts and not relaxed:
+                        odd = ob & ~nb
+                        if odd:
+                            for q in range(n_cuts):
+                                if (odd >> q) & 1:
+                                    extra += cut_pen[q]
+                    if oc + extra <= nc + 1e-12:
+                        dominated = True
+                        break
                 if nt <= ot and nc <= oc and (relaxed or (nm & ~om) == 0):
-                    alive[at[j, k]] = False
-                    last = cnt[j] - 1
-                    at[j, k], row_t[k], row_c[k], row_m[k] = (
-                        at[j, last], row_t[last], row_c[last], row_m[last])
-                    cnt[j] = last
-                    continue
+                    extra = 0.0
+                    if n_cuts and not relaxed:
+                        odd = nb & ~ob
+                        if odd:
+                            for q in range(n_cuts):
+                                if (odd >> q) & 1:
+                                    extra += cut_pen[q]
+                    if nc + extra <= oc:
+                        alive[at[j, k]] = False
+                        last = cnt[j] - 1
+                        at[j, k], row_t[k], row_c[k], row_m[k], row_b[k] = (
+                            at[j, last], row_t[last], row_c[last], row_m[last], row_b[last])
+                        cnt[j] = last
+                        continue
                 k += 1
             if dominated:
                 continue
@@ -223,10 +257,12 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                 ltime = _grow(ltime, cap)
                 lcost = _grow(lcost, cap)
                 lmask = _grow(lmask, cap)
+                lcut = _grow(lcut, cap)
                 lpar = _grow(lpar, cap)
                 alive = _grow(alive, cap)
             lnode[nl], ltime[nl], lcost[nl], lmask[nl], lpar[nl], alive[nl] = (
                 j, nt, nc, nm, li, True)
+            lcut[nl] = nb
             if cnt[j] == at.shape[1]:
                 width2 = 2 * at.shape[1]
                 bigger = np.empty((n1, width2), dtype=np.int64)
@@ -241,8 +277,12 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                 bm = np.empty((n1, width2), dtype=np.int64)
                 bm[:, : at_m.shape[1]] = at_m
                 at_m = bm
+                bb = np.empty((n1, width2), dtype=np.int64)
+                bb[:, : at_b.shape[1]] = at_b
+                at_b = bb
             at[j, cnt[j]] = nl
             at_t[j, cnt[j]], at_c[j, cnt[j]], at_m[j, cnt[j]] = nt, nc, nm
+            at_b[j, cnt[j]] = nb
             cnt[j] += 1
             heapq.heappush(heap, (nt, nl))
             nl += 1
@@ -276,6 +316,14 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                         if ltime[b] > room:
                             continue
                         m2 = lmask[b]
+                        if n_cuts:
+                            both = lcut[a] & lcut[b]
+                            if both:
+                                for q in range(n_cuts):
+                                    if (both >> q) & 1:
+                                        rc += cut_pen[q]
+                                if rc >= -tol and rc >= best_rc:
+                                    continue
                         clash = False
                         for q in range(width):
                             if (m1 >> q) & 1:
@@ -374,6 +422,16 @@ class Pricer:
         self.service = int(service)
         self.prize = np.zeros(n1)
         self.bidirectional = True
+        self.cut_of = np.zeros(n1, dtype=np.int64)  # subset-row cuts: see :func:`label`
+        self.cut_pen = np.zeros(0)
+
+    def set_cuts(self, triplets: list[tuple[int, int, int]], duals: np.ndarray) -> None:
+        """The subset-row cuts' members and penalties (minus their <= rows' duals)."""
+        self.cut_of = np.zeros(self.n1, dtype=np.int64)
+        for k, tri in enumerate(triplets):
+            for j in tri:
+                self.cut_of[j] |= np.int64(1) << k
+        self.cut_pen = np.maximum(0.0, -np.asarray(duals, dtype=np.float64))
 
     def arc_costs(self, task_duals: np.ndarray, edge_duals: np.ndarray | None = None
                   ) -> np.ndarray:
@@ -413,7 +471,7 @@ class Pricer:
         costs, lengths, flat, made, best, complete = label(
             self.tarc, carc, allowed, float(start_cost), self.battery, self.ng, self.pos,
             table, use, relaxed, max_labels, max_routes, tol, half, self.prize,
-            self.service)
+            self.service, self.cut_of, self.cut_pen)
         self.labels = int(made)
         routes, at = [], 0
         for ln in lengths:

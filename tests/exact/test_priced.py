@@ -167,3 +167,23 @@ def test_a_time_limit_in_branch_and_price_keeps_a_proven_bound():
     assert sol.bound is not None and 0 < sol.bound <= sol.objective
     assert "not proven" in sol.stats["message"] and "bound" in sol.stats["message"]
     assert mrta.validate(inst, sol).feasible
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_subset_row_cuts_keep_the_routing_optimum(seed, monkeypatch):
+    """The cuts (off by default) are valid: with them on, branch-and-price still finds the
+    routing optimum, and the labelling prices their penalties."""
+    import exact.branching as br
+
+    monkeypatch.setattr(br, "MAX_CUTS", 20)
+    monkeypatch.setattr(br, "CUT_DEPTH", 3)
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=12, robots=12,
+                             battery=40, seed=seed)
+    tree = tree_of(inst)
+
+    def leaf(lf: Leaf) -> float:
+        tree.improve(lf.value)
+        return lf.value
+
+    bound, finished, _ = tree.run(leaf, None)
+    assert finished and bound == pytest.approx(routing_optimum(inst).cost)
