@@ -184,10 +184,10 @@ class RouteMaster:
         for first in range(0, len(triplets), 20_000):
             tri = triplets[first: first + 20_000]
             lhs = ((counts[tri[:, 0]] + counts[tri[:, 1]] + counts[tri[:, 2]]) // 2) @ w
-            for k in np.flatnonzero(lhs > 1 + threshold):
-                t3 = (int(tri[k, 0]), int(tri[k, 1]), int(tri[k, 2]))
+            for hit in np.flatnonzero(lhs > 1 + threshold):
+                t3 = (int(tri[hit, 0]), int(tri[hit, 1]), int(tri[hit, 2]))
                 if t3 not in have:
-                    found.append((float(lhs[k]), t3))
+                    found.append((float(lhs[hit]), t3))
         found.sort(reverse=True)
         return [t for _, t in found[:most]]
 
