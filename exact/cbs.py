@@ -33,6 +33,7 @@ import numpy as np
 
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
+from mrta.planner import trace_back
 
 INF = math.inf
 MAX_ORDERS = 400  # task orders per robot within the slack; beyond, the search gives up
@@ -244,35 +245,9 @@ class LowLevel:
             cost = new
         if end_t < 0:
             return INF, None
-        path = _trace(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
-                      depot_wait_code, instant_code)
+        path = trace_back(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
+                          depot_wait_code, instant_code)
         return best_end, [int(self.cells[c]) for c in path]
-
-
-def _trace(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: int,
-           end_cell: int, m: int, wait_code: int, serve_code: int, depot_wait_code: int,
-           instant_code: int) -> list[int]:
-    rev = [depot]
-    t, k, cell = end_t - 1, m, end_cell
-    while True:
-        rev.append(cell)
-        if t == 0:
-            break
-        code = int(back[t][k, cell])
-        if code == instant_code:
-            rev.pop()
-            k -= 1
-        elif code == serve_code:
-            rev += [cell] * (s - 1)
-            t, k = t - s, k - 1
-        elif code in (wait_code, depot_wait_code):
-            t -= 1
-        elif code >= 0:
-            cell = int(nb[cell, code])
-            t -= 1
-        else:
-            raise RuntimeError(f"internal: no predecessor recorded at t={t}, stage {k}")
-    return rev[::-1]
 
 
 @dataclass(order=True)

@@ -217,13 +217,15 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         cost = new
     if end_t < 0:
         raise ValueError("no path serves these tasks within the battery")
-    return _trace(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
-                  depot_wait_code, instant_code)
+    return trace_back(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
+                      depot_wait_code, instant_code)
 
 
-def _trace(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: int, end_cell: int,
-           m: int, wait_code: int, serve_code: int, depot_wait_code: int,
-           instant_code: int) -> list[int]:
+def trace_back(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: int,
+               end_cell: int, m: int, wait_code: int, serve_code: int, depot_wait_code: int,
+               instant_code: int) -> list[int]:
+    """The path (cells from t = 0) read back from the space-time search's predecessor codes
+    (``back[t][stage, cell]``); shared with exact's conflict-based search."""
     rev = [depot]
     t, k, cell = end_t - 1, m, end_cell
     while True:
