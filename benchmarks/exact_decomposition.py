@@ -8,9 +8,10 @@ tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tas
 --time-limit. large (issue 12's targets): 24 tasks on room-32-32-4 (60 s), 30 on
 warehouse-10-20-10-2-1 with waits (120 s), 40 on random-32-32-20 (120 s), by branch-and-price.
 bounds: bound_only on random-32-32-20 with 100, 200 and 400 tasks (120 s): the proven bound's
-ratio to the best known cost (the plan's). Columns: status, proof, cost, bound, gap, robots,
-collisions, iterations (partitions up to 16 tasks, column-generation iterations beyond), nodes,
-seconds; then the largest task count proven optimal on each map.
+ratio to the best known cost (the cheaper of exact's plan and PyVRP's in 30 s, both
+validated). Columns: status, proof, cost, bound, gap, robots, collisions, iterations
+(partitions up to 16 tasks, column-generation iterations beyond), nodes, seconds; then the
+largest task count proven optimal on each map and the bounds' ratios.
 """
 
 from __future__ import annotations
@@ -54,6 +55,21 @@ def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
     return row, sol, seconds
 
 
+def peer_cost(name: str, n: int, battery: int, seed: int) -> float | None:
+    """PyVRP's validated plan (30 s) as a second known cost, if the peers extra is there."""
+    try:
+        from peers import pyvrp_peer
+    except ImportError:
+        return None
+    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
+                             seed=seed)
+    sol = pyvrp_peer.solve(inst, seed=1, time_limit=30.0)
+    if not sol.status.has_solution or not mrta.validate(inst, sol).feasible:
+        return None
+    print(f"  pyvrp {name} {n} tasks: {sol.objective}", file=sys.stderr, flush=True)
+    return float(sol.objective or 0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tasks", default="8,10,12,14,16")
@@ -78,15 +94,17 @@ def main() -> None:
         for name, n, battery, wait, limit in BOUNDS:
             row, sol, _ = run(name, n, battery, wait, limit, args.seed, bound_only=True)
             rows.append(row)
-            if sol.bound is not None and sol.objective:
-                ratios.append((n, sol.bound / sol.objective, sol.objective))
+            best = min(c for c in (sol.objective, peer_cost(name, n, battery, args.seed))
+                       if c is not None)
+            if sol.bound is not None:
+                ratios.append((n, sol.bound / best, best))
     print_table(["map", "tasks", "limit", "status", "proof", "cost", "bound", "gap", "robots",
                  "collisions", "iterations", "nodes", "seconds"], rows)
     for name in sorted(largest):
         print(f"{name}: largest task count proven optimal within its limit: {largest[name]}")
     for n, ratio, best in ratios:
-        print(f"random-32-32-20 {n} tasks: proven bound / best known cost ({best:g}) = "
-              f"{ratio:.4f}")
+        print(f"random-32-32-20 {n} tasks: proven bound / best known cost ({best:g}, the "
+              f"cheaper of exact's plan and PyVRP's) = {ratio:.4f}")
 
 
 if __name__ == "__main__":

@@ -67,6 +67,9 @@ class RouteMaster:
         # re-solved from the last basis after every change: presolve would throw it away
         h.setOptionValue("presolve", "off")
         h.setOptionValue("solver", "simplex")
+        # primal simplex: new columns leave the last basis primal feasible (200 tasks, 60 s of
+        # root column generation: bound 713 with dual simplex, 743 with primal)
+        h.setOptionValue("simplex_strategy", 4)
         if threads:
             h.setOptionValue("threads", threads)
         self.inf = highspy.kHighsInf

@@ -129,8 +129,8 @@ def test_branch_and_price_reproduces_every_small_optimum(name):
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_the_bound_is_never_above_a_plan_or_the_milp(seed):
-    """Bound-only bounds against hga's plans and the MILP's proven optimum, on instances the
-    MILP solves."""
+    """Bound-only bounds against hga's and PyVRP's plans and the MILP's proven optimum, on
+    instances the MILP solves."""
     import milp
     from heuristics import hga
 
@@ -138,6 +138,14 @@ def test_the_bound_is_never_above_a_plan_or_the_milp(seed):
     only = solve_priced(inst, time.perf_counter(), 20.0, None, None, True, {})
     for s in range(1, 4):
         assert only.bound <= float(hga.solve(inst, seed=s).objective) + 1e-6
+    try:
+        from peers import pyvrp_peer
+    except ImportError:
+        pyvrp_peer = None
+    if pyvrp_peer is not None:
+        plan = pyvrp_peer.solve(inst, seed=1, time_limit=1.0)
+        assert mrta.validate(inst, plan).feasible
+        assert only.bound <= float(plan.objective) + 1e-6
     exact_milp = milp.solve(inst, time_limit=30)
     if exact_milp.status == Status.OPTIMAL:
         assert only.bound <= float(exact_milp.objective) + 1e-6
