@@ -346,8 +346,8 @@ register(Method(
     )))
 register(Method(
     "exact", "exact:solve",
-    "decomposition: routing relaxation (master), collision-aware paths and a restricted MILP "
-    "(sub-problem), no-good cuts; proves optima up to 16 tasks",
+    "decomposition: routing relaxation (subset master up to 16 tasks, branch-and-price "
+    "beyond), collisions settled by conflict-based search or a restricted MILP, no-good cuts",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
     claims="optimal (proof: decomposition), else feasible with a bound", proves=True,
     options=(_THREADS, _LOG,
