@@ -10,6 +10,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from conftest import DATA
 
 import mrta
 from mrta.grid import UNREACHABLE
@@ -29,22 +30,7 @@ from mrta.routing_bound import routing_optimum, simple_bound, subset_tours
 # the cells above and below it are blocked, and diagonals cannot cut past them. Two tasks on
 # the left (points 1, 2), one on the right (point 3). Optimum: one robot for the left pair
 # (6 moves), one for the right task (4 moves): 2 * 60 + 10 * 2 = 140, no collision.
-GATE = """
-name = "depot-gate"
-[grid]
-width = 5
-height = 3
-connectivity = 8
-rows = ["..@..", ".....", "..@.."]
-[depot]
-cell = [1, 2]
-[tasks]
-cells = [[0, 0], [2, 0], [1, 4]]
-service_time = 1
-[robots]
-count = 3
-battery = 12
-"""
+GATE = (DATA / "depot-gate.toml").read_text()  # the depot is the only way between halves
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import csv
 import dataclasses
 
 import pytest
-from conftest import INSTANCES
+from conftest import DATA, INSTANCES
 
 import exact
 import mrta
@@ -113,22 +113,7 @@ def from_toml(text: str) -> mrta.Instance:
     return instance_from_dict(tomllib.loads(text))
 
 
-GATE = """
-name = "depot-gate"
-[grid]
-width = 5
-height = 3
-connectivity = 8
-rows = ["..@..", ".....", "..@.."]
-[depot]
-cell = [1, 2]
-[tasks]
-cells = [[0, 0], [2, 0], [1, 4]]
-service_time = 1
-[robots]
-count = 3
-battery = 12
-"""
+GATE = (DATA / "depot-gate.toml").read_text()  # the depot is the only way between halves
 
 # Four tasks on a 3x3 grid around one free column: the planner's tours wait on the depot before
 # leaving, and the restricted MILP gets them as its start. 209.8 by tests/brute.py.

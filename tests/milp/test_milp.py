@@ -9,7 +9,7 @@ import tomllib
 
 import numpy as np
 import pytest
-from conftest import INSTANCES
+from conftest import DATA, INSTANCES
 
 import milp
 import mrta
@@ -167,22 +167,7 @@ def test_a_warm_start_with_a_swap_collision_is_accepted(small):
     assert sol.objective == pytest.approx(milp.solve(inst, options=plain).objective)
 
 
-GATE = """
-name = "depot-gate"
-[grid]
-width = 5
-height = 3
-connectivity = 8
-rows = ["..@..", ".....", "..@.."]
-[depot]
-cell = [1, 2]
-[tasks]
-cells = [[0, 0], [2, 0], [1, 4]]
-service_time = 1
-[robots]
-count = 3
-battery = 12
-"""
+GATE = (DATA / "depot-gate.toml").read_text()  # the depot is the only way between halves
 
 
 @pytest.mark.parametrize("switches", ["all on", "all off"])
