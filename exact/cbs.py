@@ -118,19 +118,12 @@ class LowLevel:
                  horizon: int):
         self.inst = inst
         self.orders = orders
-        dist, d = inst.paths.dist, inst.paths.matrix
-        keep = np.zeros(inst.grid.size, dtype=bool)
-        for order in orders:
-            stops = [0, *order, 0]
-            for a, b in itertools.pairwise(stops):
-                keep |= (dist[a] + dist[b] <= int(d[a, b]) + slack)
-        keep &= inst.grid.free
-        keep[inst.depot] = True
-        self.cells = np.flatnonzero(keep)
+        legs = {leg for order in orders for leg in itertools.pairwise([0, *order, 0])}
+        self.cells = np.union1d(inst.paths.corridor(legs, slack), [inst.depot])
         local = np.full(inst.grid.size + 1, -1, dtype=np.int64)
         local[self.cells] = np.arange(len(self.cells))
         self.local = local
-        self.nb = local[inst.grid.neighbors[self.cells]]
+        self.nb = local[inst.grid.neighbors_of(self.cells)]
         self.depot = int(local[inst.depot])
         self.horizon = horizon
         self.cache: dict[Constraints, tuple[float, list[int] | None]] = {}

@@ -30,17 +30,10 @@ compiled and 10.0 s as plain Python, 124x). Without numba they run as plain Pyth
 from __future__ import annotations
 
 import heapq
-from typing import Any
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency; plain Python still works
-    def njit(*args: Any, **kwargs: Any) -> Any:  # type: ignore[no-redef]
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
+from mrta.compiled import njit
 
 INF = np.inf
 MAX_COMPLETION_STEPS = 20_000  # above this battery, no completion table (memory): no pruning

@@ -186,7 +186,7 @@ def _windows(inst: Instance, horizon: int, prune: bool) -> tuple[np.ndarray, np.
     if prune:
         # moves from the depot, never through it; task cells passable even under
         # pass_through = false, where a robot may reach a cell past a task after serving it
-        d0 = inst.open_paths.dist[0].astype(np.int64)
+        d0 = inst.open_paths.row(0)
         ok &= d0 < UNREACHABLE
         first = np.maximum(first, d0)
         last = np.minimum(last, horizon - d0)

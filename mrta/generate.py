@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csgraph
+from scipy import ndimage
 
 from mrta.errors import MAX_STEPS, InstanceError
-from mrta.grid import Grid
+from mrta.grid import UNREACHABLE, Grid, shortest_paths
 from mrta.instance import Instance
 from mrta.movingai import check_size, read_map, read_scen
 
@@ -124,19 +124,20 @@ def _draw(rng: np.random.Generator, free2d: np.ndarray, tasks: int, battery: int
     """One random depot and task set on a grid (the instance's own checks apply)."""
     h, w = free2d.shape
     grid = Grid(w, h, free2d.ravel(), connectivity)
-    _, labels = csgraph.connected_components(grid.adjacency(), directed=False)
-    free_cells = np.flatnonzero(grid.free)
+    free_cells = grid.free_cells
     if len(free_cells) == 0:
         raise InstanceError("the grid has no free cell", field="--map" if on_map else "--size")
+    # the regions: 4-connected components (a legal diagonal passes two free orthogonal cells)
+    labels, _ = ndimage.label(free2d)
+    labels = labels.ravel()
     region_sizes = np.bincount(labels[free_cells])
-    region = np.flatnonzero(labels == np.argmax(region_sizes))
-    region = region[grid.free[region]]
+    region_sizes[0] = 0
+    region = free_cells[labels[free_cells] == np.argmax(region_sizes)]
     depot = int(rng.choice(region))
-    dist = csgraph.shortest_path(grid.adjacency(no_entry=depot), method="D", unweighted=True,
-                                 indices=depot)
-    ok = np.isfinite(dist) & (2 * dist + service_time <= battery)
-    ok[depot] = False
-    candidates = np.flatnonzero(ok)
+    dist = shortest_paths(grid, np.array([depot]), "bfs").dist[0].astype(np.int64)
+    ok = (dist >= 0) & (2 * dist + service_time <= battery)
+    ok[grid.index[depot]] = False
+    candidates = free_cells[ok]
     if len(candidates) < tasks:
         raise InstanceError(f"only {len(candidates)} cells can be served within battery "
                             f"{battery} from the depot; {tasks} tasks asked", field="--tasks")
@@ -216,12 +217,11 @@ def _from_scenario(map_path: Path, scen_path: Path, tasks: int, name: str | None
         raise InstanceError(f"{where} has only {len(chosen)} distinct goals other than the depot; "
                             f"{tasks} tasks asked", field="--scen")
     grid = Grid(w, h, free, int(common["connectivity"]))
-    dist = csgraph.shortest_path(grid.adjacency(no_entry=depot), method="D", unweighted=True,
-                                 indices=depot)
+    dist = shortest_paths(grid, np.array([depot]), "bfs").row(0)
     battery, s = int(common["battery"]), int(common["service_time"])
     for c, line in zip(chosen, lines, strict=True):
         x, y = c % w, c // w
-        if not np.isfinite(dist[c]):
+        if dist[c] >= UNREACHABLE:
             raise InstanceError(f"{where}, line {line}: the goal (x={x}, y={y}) cannot be "
                                 "reached from the depot", field="--scen")
         if 2 * int(dist[c]) + s > battery:

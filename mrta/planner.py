@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta.collisions import count_collisions, positions
-from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 from mrta.routes import PathBook, route_moves
 from mrta.solution import Route, Solution, Status
@@ -36,33 +35,55 @@ EPS = 1e-7  # per time step: among equal costs, return earlier
 class Reservations:
     """Cells and edges the other robots hold: occupancy per (t, cell) and moves per t.
 
-    The arrays end two steps after the longest of the other paths (every robot is back on the
-    depot then, and the depot never counts), not at the battery: a battery of 10**9 must not
-    cost 10**9 rows. ``end`` is the first time from which every other robot is on the depot.
+    Occupancy is kept sparse, as the sorted keys ``t * cells + cell`` of every robot off the
+    depot (a million-cell map with a horizon of thousands of steps has billions of (t, cell)
+    pairs, of which the robots hold a few thousand); :meth:`occupancy` spreads them over a
+    search's corridor. The times end two steps after the longest of the other paths (every
+    robot is back on the depot then, and the depot never counts), not at the battery.
+    ``end`` is the first time from which every other robot is on the depot.
     """
 
-    occ: np.ndarray  # (longest path + 2, cells): robots (not counting the depot) in a cell at t
+    keys: np.ndarray  # sorted int64 t * cells + cell, one per robot off the depot at t
+    cells: int  # the grid's size
+    horizon: int  # longest path + 2: no robot is off the depot from here on
     moves: list[list[tuple[int, int]]]  # moves[t]: (a, b) for a robot going a -> b at t
     end: int = 0
 
     @classmethod
     def of(cls, inst: Instance, paths: Sequence[Sequence[int]]) -> Reservations:
         horizon = max([0, *(len(p) for p in paths)]) + 2
-        occ = np.zeros((horizon, inst.grid.size), dtype=np.int64)
+        size = inst.grid.size
+        keys: list[np.ndarray] = []
         moves: list[list[tuple[int, int]]] = [[] for _ in range(horizon)]
         for p in paths:
             arr = np.asarray(p, dtype=np.int64)
             keep = arr != inst.depot
-            np.add.at(occ, (np.arange(len(arr))[keep], arr[keep]), 1)
+            keys.append(np.flatnonzero(keep) * size + arr[keep])
             for t in range(len(p) - 1):
                 a, b = p[t], p[t + 1]
                 if a != b and a != inst.depot and b != inst.depot:
                     moves[t].append((a, b))
         end = max([0, *(len(p) - 1 for p in paths)])
-        return cls(occ, moves, end)
+        return cls(np.sort(np.concatenate([np.zeros(0, dtype=np.int64), *keys])), size,
+                   horizon, moves, end)
 
     def moves_at(self, t: int) -> list[tuple[int, int]]:
         return self.moves[t] if t < len(self.moves) else []
+
+    def occupancy(self, cells: np.ndarray) -> np.ndarray:
+        """``(horizon, len(cells))``: robots in each of ``cells`` (sorted) at each time."""
+        occ = np.zeros((self.horizon, len(cells)), dtype=np.int32)
+        t, cell = np.divmod(self.keys, self.cells)
+        at = np.minimum(np.searchsorted(cells, cell), max(len(cells) - 1, 0))
+        hit = (cells[at] == cell) if len(cells) else np.zeros(len(cell), dtype=bool)
+        np.add.at(occ, (t[hit], at[hit]), 1)
+        return occ
+
+    def count(self, times: np.ndarray, cells: np.ndarray) -> int:
+        """Robots held at the (time, cell) pairs, summed."""
+        keys = times * self.cells + cells
+        return int((np.searchsorted(self.keys, keys, side="right")
+                    - np.searchsorted(self.keys, keys)).sum())
 
 
 CORRIDOR = 6  # cells more than this many extra moves off every leg are not searched
@@ -79,8 +100,8 @@ def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
     cells = _corridor_cells(inst, tasks, corridor)
     local = np.full(inst.grid.size + 1, -1, dtype=np.int64)  # index -1 maps -1 to -1
     local[cells] = np.arange(len(cells))
-    nb = local[inst.grid.neighbors[cells]]
-    occ = others.occ[:, cells]
+    nb = local[inst.grid.neighbors_of(cells)]
+    occ = others.occupancy(cells)
     moves = [[(int(local[a]), int(local[b])) for a, b in ms if local[a] >= 0 and local[b] >= 0]
              for ms in others.moves]
     horizon = inst.battery
@@ -105,13 +126,7 @@ def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) 
         return np.flatnonzero(inst.grid.free)
     point = {c: k for k, c in enumerate(inst.tasks, start=1)}
     stops = [0, *(point[c] for c in tasks), 0]
-    dist, d = inst.paths.dist, inst.paths.matrix
-    keep = np.zeros(inst.grid.size, dtype=bool)
-    for a, b in itertools.pairwise(stops):
-        ok = (dist[a] < UNREACHABLE) & (dist[b] < UNREACHABLE)
-        keep |= ok & (dist[a] + dist[b] <= d[a, b] + corridor)
-    keep[inst.depot] = True
-    return np.flatnonzero(keep)
+    return np.union1d(inst.paths.corridor(itertools.pairwise(stops), corridor), [inst.depot])
 
 
 def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
@@ -308,8 +323,8 @@ def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) ->
     n = 0
     if inst.vertex_conflicts:
         times = np.arange(len(arr))
-        keep = (arr != inst.depot) & (times < len(others.occ))
-        n += int(others.occ[times[keep], arr[keep]].sum())
+        keep = arr != inst.depot
+        n += others.count(times[keep], arr[keep])
     if inst.swap_conflicts:
         for t in range(len(path) - 1):
             moves = others.moves_at(t)

@@ -140,15 +140,15 @@ def _check_route(inst: Instance, route: Route, k: int,
     for t, c in enumerate(path):
         if not grid.free[c]:
             out.append(Violation("blocked", f"cell {c + 1} is blocked", k, t))
-    arr = np.asarray(path)
+    arr = np.asarray(path, dtype=np.int64)
     moves = int(np.count_nonzero(arr[1:] != arr[:-1]))
     rule = "" if grid.connectivity == 4 else (
         ", corner cutting allowed" if grid.corner_cutting else ", no corner cutting")
-    for t in range(len(path) - 1):
+    bad = (arr[1:] != arr[:-1]) & ~grid.legal_moves(arr[:-1], arr[1:])
+    for t in np.flatnonzero(bad).tolist():
         a, b = path[t], path[t + 1]
-        if a != b and not grid.is_move(a, b):
-            out.append(Violation("illegal_move", f"{a + 1} -> {b + 1} is not a legal move "
-                                 f"({grid.connectivity}-connected{rule})", k, t))
+        out.append(Violation("illegal_move", f"{a + 1} -> {b + 1} is not a legal move "
+                             f"({grid.connectivity}-connected{rule})", k, t))
     # Runs of equal cells: the first is the depot (waiting there before leaving is a wait),
     # every later depot run before the last cell passes through the depot mid-route.
     runs: list[tuple[int, int, int]] = []  # (cell, start, length)

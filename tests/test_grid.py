@@ -120,7 +120,7 @@ def test_no_path_is_the_unreachable_sentinel_in_distances_and_matrix(method):
     free = np.array([[c == "." for c in r] for r in rows], dtype=bool).ravel()
     g = Grid(5, 3, free, 8)
     sp = shortest_paths(g, np.array([7, 0, 4]), method)
-    assert sp.dist[0, 2] == UNREACHABLE  # a blocked cell
-    assert sp.dist[1, 4] == UNREACHABLE  # across the depot
+    assert sp.row(0)[2] == UNREACHABLE  # a blocked cell
+    assert sp.row(1)[4] == UNREACHABLE  # across the depot
     assert sp.matrix[1, 2] == sp.matrix[2, 1] == UNREACHABLE
     assert sp.matrix[0, 1] == sp.matrix[1, 0] == 2 and not sp.has_leg(1, 2)

@@ -70,6 +70,6 @@ def test_a_battery_of_a_billion_plans_the_same_paths_without_battery_sized_array
     inst = small[name]
     huge = dataclasses.replace(inst, battery=10**9)
     routes = [[inst.tasks[0]], [inst.tasks[1]]]
-    assert Reservations.of(huge, [[inst.depot, 4, inst.depot]]).occ.shape[0] == 5
+    assert Reservations.of(huge, [[inst.depot, 4, inst.depot]]).horizon == 5
     assert joint_cost(huge, plan_all(huge, routes)) == pytest.approx(
         joint_cost(inst, plan_all(inst, routes)))
