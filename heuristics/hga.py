@@ -42,6 +42,7 @@ def hga_params() -> GAParams:
 @dataclass
 class HybridEvaluator:
     inst: Instance
+    rng: np.random.Generator | None = None  # shuffles the local search's task order
 
     def __post_init__(self) -> None:
         self.paper = PaperEvaluator(self.inst, optimal_split)
@@ -52,13 +53,18 @@ class HybridEvaluator:
         key = tuple(int(x) for x in perm)
         hit = self._cache.get(key)
         if hit is None:
-            routes = self.improve(optimal_split(self.inst, key))
+            routes = self.improve(optimal_split(self.inst, key), self.rng)
             fitness, cn = self.paper.score(routes)
             giant = tuple(j for r in routes for j in r)
             hit = Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
                              feasible=len(routes) <= self.inst.robots)
             self._cache[key] = hit
         return hit
+
+
+def default_patience(n_tasks: int) -> int:
+    """Generations without improvement that end a run with a time limit."""
+    return max(25, n_tasks)
 
 
 def nearest_tour(inst: Instance) -> list[int]:
@@ -78,19 +84,29 @@ def nearest_tour(inst: Instance) -> list[int]:
 
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
           params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
-          on_progress: OnProgress | None = None, **overrides: Any) -> Solution:
+          patience: int | None = None, on_progress: OnProgress | None = None,
+          **overrides: Any) -> Solution:
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
 
-    The default stop: ``params.generations`` generations, 25 without improvement, or
-    ``time_limit`` seconds, whichever comes first. ``overrides`` change fields of the
-    :class:`GAParams` (the method's options); ``on_progress`` hears of every generation.
+    The default stop without a time limit: ``params.generations`` generations or 25 without
+    improvement. With ``time_limit`` (the registry's default is 60 s) the budget is the stop:
+    the search goes on until it, or until ``patience`` generations bring no improvement
+    (default :func:`default_patience`: 25, or the number of tasks when larger), and a
+    generation cap only applies when the caller set one (``params`` or a ``generations``
+    override). ``overrides`` change fields of the :class:`GAParams` (the method's options);
+    ``on_progress`` hears of every generation.
     """
     t0 = time.perf_counter()
+    capped = params is not None or "generations" in overrides
     params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
-    evaluate = HybridEvaluator(instance)
-    if stop is None:
+    evaluate = HybridEvaluator(instance, rng)
+    if stop is None and time_limit is None:
         stop = MaxGenerations(params.generations) | NoImprovement(25)
+    elif stop is None:
+        stop = NoImprovement(patience or default_patience(instance.n_tasks))
+        if capped:
+            stop = stop | MaxGenerations(params.generations)
     deadline = None
     if time_limit is not None:  # leave a quarter of the budget for the path planning
         deadline = t0 + 0.75 * time_limit

@@ -151,7 +151,7 @@ class Method:
     proves: bool = False  # can end optimal, or with a proven bound (the gap's denominator)
     requires: tuple[str, ...] = ()  # modules it imports, checked before it runs
     extra: str | None = None  # the optional extra that installs them
-    budget: str = ""  # what bounds a run when no time limit is given, for people
+    budget: str = ""  # what bounds a run (beside default_time_limit), for people
     _by_name: dict[str, Option] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -277,13 +277,13 @@ def _read_warm_start(path: Any) -> Solution:
 
 
 def _ga_options(population: int, generations: int, mutation: str, mutation_rate: float,
-                elite: int) -> tuple[Option, ...]:
+                elite: int, generations_help: str = "generations at most (the time limit may "
+                "end the search first)") -> tuple[Option, ...]:
     """The options both genetic algorithms share (heuristics.search.GAParams), with the
     method's own defaults."""
     return (
         Option("population", int, population, "population size", positive, metavar="P"),
-        Option("generations", int, generations, "generations at most (the time limit may end "
-               "the search first)", positive, metavar="G"),
+        Option("generations", int, generations, generations_help, positive, metavar="G"),
         Option("selection", str, "tournament", "parent selection", choices=("tournament",
                                                                              "roulette")),
         Option("crossover", str, "ox", "crossover: order (ox) or partially mapped (pmx)",
@@ -306,9 +306,12 @@ _LOG = Option("log", bool, False, "print HiGHS' log")
 register(Method(
     "hga", "heuristics.hga:solve",
     "hybrid GA: optimal split, local search, collision-aware paths (default)",
-    deterministic=False, progress=True, progress_unit="gen", claims="feasible",
-    budget="its generations, or 25 without improvement",
-    options=(*_ga_options(20, 60, "inversion", 0.3, 2),
+    deterministic=False, default_time_limit=60.0, progress=True, progress_unit="gen",
+    claims="feasible", budget="or sooner, after its patience",
+    options=(*_ga_options(20, 60, "inversion", 0.3, 2, "generations at most: a cap only when "
+                          "given; the default applies with no time limit at all (API)"),
+             Option("patience", int, None, "generations without improvement that end a run "
+                    "with a time limit (default max(25, tasks))", positive, metavar="N"),
              Option("candidates", int, 5, "best routings given collision-aware paths at the "
                     "end", positive, metavar="C"))))
 register(Method(
@@ -371,8 +374,8 @@ def describe(methods: Iterable[Method] | None = None) -> str:
     """``mrta methods``: every method with its options and defaults."""
     lines = []
     for m in methods if methods is not None else METHODS.values():
-        budget = (f"{m.default_time_limit:g} s" if m.default_time_limit is not None
-                  else m.budget or "none")
+        budget = (" ".join(filter(None, (f"{m.default_time_limit:g} s", m.budget)))
+                  if m.default_time_limit is not None else m.budget or "none")
         head = f"{m.name}{' (default)' if m.name == DEFAULT_METHOD else ''}"
         lines.append(f"{head}: {m.summary}")
         lines.append(f"    claims: {m.claims}; seeded: {'no' if m.deterministic else 'yes'}; "

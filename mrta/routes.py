@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mrta.compiled import njit
 from mrta.instance import Instance
 
 Routes = list[list[int]]
@@ -68,30 +69,10 @@ def greedy_cut(inst: Instance, perm: Sequence[int]) -> Routes:
 def optimal_split(inst: Instance, perm: Sequence[int]) -> Routes:
     """The cheapest cut of ``perm`` into consecutive routes within the battery and the fleet
     (Bellman over the permutation, Prins 2004), by fixed plus distance cost."""
-    d, s, b = inst.paths.matrix, inst.service_time, inst.battery
     n, fleet = len(perm), min(inst.robots, len(perm))
-    fc, dc = inst.fixed_cost, inst.distance_cost
-    inf = float("inf")
-    # best[k][j]: least cost of serving perm[:j] with exactly k routes
-    best = np.full((fleet + 1, n + 1), inf)
-    back = np.full((fleet + 1, n + 1), -1, dtype=np.int64)
-    best[0, 0] = 0.0
-    for i in range(n):
-        moves = 0
-        for j in range(i, n):  # route perm[i..j]
-            if j == i:
-                moves = int(d[0, perm[i]])
-            else:
-                moves += int(d[perm[j - 1], perm[j]])
-            total = moves + int(d[perm[j], 0])
-            if total + s * (j - i + 1) > b:
-                break
-            cost = fc + dc * total
-            cand = best[:fleet, i] + cost
-            better = cand < best[1:, j + 1]
-            if better.any():
-                best[1:, j + 1] = np.where(better, cand, best[1:, j + 1])
-                back[1:, j + 1] = np.where(better, i, back[1:, j + 1])
+    order = np.asarray(perm, dtype=np.int64)
+    best, back = _split(inst.paths.matrix, order, inst.service_time, inst.battery, fleet,
+                        inst.fixed_cost, inst.distance_cost)
     k = int(np.argmin(best[:, n]))
     if not np.isfinite(best[k, n]):
         return greedy_cut(inst, perm)  # no split fits the fleet: the caller sees the excess
@@ -99,9 +80,38 @@ def optimal_split(inst: Instance, perm: Sequence[int]) -> Routes:
     j = n
     while k > 0:
         i = int(back[k, j])
-        routes.append(list(perm[i:j]))
+        routes.append([int(x) for x in order[i:j]])
         j, k = i, k - 1
     return routes[::-1]
+
+
+@njit(cache=True)
+def _split(d: np.ndarray, perm: np.ndarray, s: int, b: int, fleet: int, fc: float,
+           dc: float) -> tuple[np.ndarray, np.ndarray]:
+    """``best[k, j]``: the least cost of serving ``perm[:j]`` with exactly k routes, and the
+    start of the last route (``back``). Compiled: as numpy per route it was 12.7 s of a 20 s
+    hga run at 400 tasks (cProfile)."""
+    n = perm.shape[0]
+    best = np.full((fleet + 1, n + 1), np.inf)
+    back = np.full((fleet + 1, n + 1), -1, dtype=np.int64)
+    best[0, 0] = 0.0
+    for i in range(n):
+        moves = 0
+        for j in range(i, n):  # route perm[i..j]
+            if j == i:
+                moves = d[0, perm[i]]
+            else:
+                moves += d[perm[j - 1], perm[j]]
+            total = moves + d[perm[j], 0]
+            if total + s * (j - i + 1) > b:
+                break
+            cost = fc + dc * total
+            for k in range(fleet):
+                cand = best[k, i] + cost
+                if cand < best[k + 1, j + 1]:
+                    best[k + 1, j + 1] = cand
+                    back[k + 1, j + 1] = i
+    return best, back
 
 
 class PathBook:

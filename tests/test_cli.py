@@ -256,7 +256,7 @@ def test_ctrl_c_during_solve_writes_the_best_plan_so_far_and_exits_130(tmp_path)
     generate_instance(tasks=60, robots=20, battery=80, seed=3, size=(20, 20),
                       blocked_ratio=0.1).write(tmp_path / "g.toml")
     proc = subprocess.Popen([sys.executable, "-m", "mrta", "solve", str(tmp_path / "g.toml"),
-                             "-o", "generations=100000", "--quiet", "--out",
+                             "-o", "patience=100000", "--time-limit", "600", "--quiet", "--out",
                              str(tmp_path / "s.json")], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     time.sleep(8)

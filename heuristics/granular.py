@@ -1,0 +1,253 @@
+"""The local search's compiled kernel: granular neighbourhoods with O(1) move evaluation.
+
+The ideas are those of hybrid genetic search (Vidal 2012; Vidal 2022, "Hybrid genetic search
+for the CVRP: open-source implementation and SWAP* neighborhood", whose move set and granular
+loop this follows; the code is ours): every task u is tried only against its ``k`` nearest
+tasks v, and every move on (u, v) is priced in O(1) from per-route prefix data (moves from the
+depot to each position), so a pass costs O(n k), not O(n^2) with a route rebuild per trial.
+
+Moves, first improvement, in this order for each (u, v):
+relocate u after v; relocate u before v; swap u and v; 2-opt within a route (reverse the
+stretch between them); 2-opt* between routes in both orientations (exchange the tails, or join
+head to head and tail to tail); and, per u, relocate u into an unused robot when the fleet has
+one. A move is taken when it lowers fixed plus distance cost and every route it makes fits the
+battery (moves plus service); infeasible routings are never entered.
+
+Routes live in one array ``route[r, i]`` (task points 1..n, ``length[r]`` of them), with
+``pre[r, i]`` the moves from the depot to position i, ``moves[r]`` the route's moves, and each
+task's route and position; a taken move rebuilds the one or two routes it touched.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mrta.compiled import njit
+
+
+@njit(cache=True)
+def _rebuild(route: np.ndarray, length: np.ndarray, pre: np.ndarray, moves: np.ndarray,
+             where: np.ndarray, pos: np.ndarray, d: np.ndarray, r: int) -> None:
+    m, prev = 0, 0
+    for i in range(length[r]):
+        u = route[r, i]
+        m += d[prev, u]
+        pre[r, i] = m
+        where[u], pos[u] = r, i
+        prev = u
+    moves[r] = m + d[prev, 0] if length[r] else 0
+
+
+@njit(cache=True)
+def _at(route: np.ndarray, length: np.ndarray, r: int, i: int) -> int:
+    """The task at position i of route r, the depot (0) before the first and after the last."""
+    return route[r, i] if 0 <= i < length[r] else 0
+
+
+@njit(cache=True)
+def _tail(pre: np.ndarray, moves: np.ndarray, length: np.ndarray, r: int, i: int) -> int:
+    """Moves from position i of route r back to the depot (0 past the end)."""
+    return moves[r] - pre[r, i] if i < length[r] else 0
+
+
+@njit(cache=True)
+def _insert(route: np.ndarray, length: np.ndarray, r: int, i: int, u: int) -> None:
+    for k in range(length[r], i, -1):
+        route[r, k] = route[r, k - 1]
+    route[r, i] = u
+    length[r] += 1
+
+
+@njit(cache=True)
+def _remove(route: np.ndarray, length: np.ndarray, r: int, i: int) -> None:
+    for k in range(i, length[r] - 1):
+        route[r, k] = route[r, k + 1]
+    length[r] -= 1
+
+
+@njit(cache=True)
+def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.ndarray,
+            length: np.ndarray, service: int, battery: int, fixed: float, unit: float,
+            fleet: int, max_passes: int) -> int:
+    """Improve the routing in ``route``/``length`` in place; returns the moves taken."""
+    n_slots, n1 = route.shape[0], d.shape[0]
+    pre = np.zeros(route.shape, dtype=np.int64)
+    moves = np.zeros(n_slots, dtype=np.int64)
+    where = np.full(n1, -1, dtype=np.int64)
+    pos = np.full(n1, -1, dtype=np.int64)
+    for r in range(n_slots):
+        _rebuild(route, length, pre, moves, where, pos, d, r)
+    used = 0
+    for r in range(n_slots):
+        used += length[r] > 0
+    tol = 1e-9
+    taken = 0
+    buf_a = np.zeros(route.shape[1], dtype=np.int64)
+    buf_b = np.zeros(route.shape[1], dtype=np.int64)
+    for _ in range(max_passes):
+        improved = False
+        for u in order:
+            for v in neighbours[u]:
+                if v == u:
+                    continue
+                ru, rv, i, j = where[u], where[v], pos[u], pos[v]
+                pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
+                pv, nv = _at(route, length, rv, j - 1), _at(route, length, rv, j + 1)
+                lu, lv = length[ru], length[rv]
+                remove = d[pu, nu] - d[pu, u] - d[u, nu]  # taking u out of its route
+                # -- relocate u after v, then before v
+                moved = False
+                for before in (False, True):
+                    if ru == rv and ((not before and pu == v) or (before and nu == v)):
+                        continue  # already there
+                    a, b = (pv, v) if before else (v, nv)
+                    add = d[a, u] + d[u, b] - d[a, b]
+                    if ru == rv:
+                        gain = -unit * (remove + add)
+                        ok = True
+                    else:
+                        emptied = lu == 1
+                        gain = unit * -(remove + add) + (fixed if emptied else 0.0)
+                        ok = moves[rv] + add + service * (lv + 1) <= battery
+                    if ok and gain > tol:
+                        _remove(route, length, ru, i)
+                        at = pos[v] if before else pos[v] + 1
+                        if ru == rv and i < pos[v]:
+                            at -= 1
+                        _insert(route, length, rv, at, u)
+                        _rebuild(route, length, pre, moves, where, pos, d, ru)
+                        if rv != ru:
+                            _rebuild(route, length, pre, moves, where, pos, d, rv)
+                        used -= length[ru] == 0
+                        taken += 1
+                        improved = moved = True
+                        break
+                if moved:
+                    continue  # go on with u's next neighbour, from the new routing
+                # -- swap u and v (not next to each other)
+                if not (ru == rv and (nu == v or nv == u)):
+                    du = d[pu, v] + d[v, nu] - d[pu, u] - d[u, nu]
+                    dv = d[pv, u] + d[u, nv] - d[pv, v] - d[v, nv]
+                    if ru == rv:
+                        ok = True
+                    else:
+                        ok = (moves[ru] + du + service * lu <= battery
+                              and moves[rv] + dv + service * lv <= battery)
+                    if ok and -unit * (du + dv) > tol:
+                        route[ru, i], route[rv, j] = v, u
+                        _rebuild(route, length, pre, moves, where, pos, d, ru)
+                        if rv != ru:
+                            _rebuild(route, length, pre, moves, where, pos, d, rv)
+                        taken += 1
+                        improved = True
+                        continue
+                if ru == rv:
+                    # -- 2-opt: reverse the stretch after the earlier of u, v up to the later
+                    a, b = (u, v) if i < j else (v, u)
+                    ia, ib = min(i, j), max(i, j)
+                    if ib > ia + 1:
+                        x, y = route[ru, ia + 1], _at(route, length, ru, ib + 1)
+                        delta = d[a, b] + d[x, y] - d[a, x] - d[b, y]
+                        if -unit * delta > tol:
+                            lo, hi = ia + 1, ib
+                            while lo < hi:
+                                route[ru, lo], route[ru, hi] = route[ru, hi], route[ru, lo]
+                                lo += 1
+                                hi -= 1
+                            _rebuild(route, length, pre, moves, where, pos, d, ru)
+                            taken += 1
+                            improved = True
+                    continue
+                # -- 2-opt* (tails exchanged): ru[..i] + rv[j+1..], rv[..j] + ru[i+1..]
+                old = unit * (moves[ru] + moves[rv])
+                ma = pre[ru, i] + d[u, nv] + _tail(pre, moves, length, rv, j + 1)
+                mb = pre[rv, j] + d[v, nu] + _tail(pre, moves, length, ru, i + 1)
+                na, nb = i + 1 + lv - j - 1, j + 1 + lu - i - 1  # both keep a task
+                gain = old - unit * (ma + mb)
+                if (gain > tol and ma + service * na <= battery
+                        and mb + service * nb <= battery):
+                    k = 0
+                    for q in range(i + 1):
+                        buf_a[k] = route[ru, q]
+                        k += 1
+                    for q in range(j + 1, lv):
+                        buf_a[k] = route[rv, q]
+                        k += 1
+                    k = 0
+                    for q in range(j + 1):
+                        buf_b[k] = route[rv, q]
+                        k += 1
+                    for q in range(i + 1, lu):
+                        buf_b[k] = route[ru, q]
+                        k += 1
+                    route[ru, :na] = buf_a[:na]
+                    route[rv, :nb] = buf_b[:nb]
+                    length[ru], length[rv] = na, nb
+                    _rebuild(route, length, pre, moves, where, pos, d, ru)
+                    _rebuild(route, length, pre, moves, where, pos, d, rv)
+                    taken += 1
+                    improved = True
+                    continue
+                # -- 2-opt* (head to head): ru[..i] + reversed(rv[..j]),
+                #    reversed(ru[i+1..]) + rv[j+1..]
+                ma = pre[ru, i] + d[u, v] + pre[rv, j]
+                mb = (_tail(pre, moves, length, ru, i + 1) + d[nu, nv]
+                      + _tail(pre, moves, length, rv, j + 1))
+                na, nb = i + 1 + j + 1, lu - i - 1 + lv - j - 1
+                gain = old - unit * (ma + mb) + fixed * (nb == 0)
+                if (gain > tol and ma + service * na <= battery
+                        and mb + service * nb <= battery):
+                    k = 0
+                    for q in range(i + 1):
+                        buf_a[k] = route[ru, q]
+                        k += 1
+                    for q in range(j, -1, -1):
+                        buf_a[k] = route[rv, q]
+                        k += 1
+                    k = 0
+                    for q in range(lu - 1, i, -1):
+                        buf_b[k] = route[ru, q]
+                        k += 1
+                    for q in range(j + 1, lv):
+                        buf_b[k] = route[rv, q]
+                        k += 1
+                    route[ru, :na] = buf_a[:na]
+                    route[rv, :nb] = buf_b[:nb]
+                    length[ru], length[rv] = na, nb
+                    _rebuild(route, length, pre, moves, where, pos, d, ru)
+                    _rebuild(route, length, pre, moves, where, pos, d, rv)
+                    used -= nb == 0
+                    taken += 1
+                    improved = True
+            # -- u alone on an unused robot
+            ru, i = where[u], pos[u]
+            if length[ru] > 1 and used < fleet:
+                pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
+                remove = d[pu, nu] - d[pu, u] - d[u, nu]
+                gain = -unit * (remove + d[0, u] + d[u, 0]) - fixed
+                if gain > tol and d[0, u] + d[u, 0] + service <= battery:
+                    for r in range(n_slots):
+                        if length[r] == 0:
+                            _remove(route, length, ru, i)
+                            _insert(route, length, r, 0, u)
+                            _rebuild(route, length, pre, moves, where, pos, d, ru)
+                            _rebuild(route, length, pre, moves, where, pos, d, r)
+                            used += 1
+                            taken += 1
+                            improved = True
+                            break
+        if not improved:
+            break
+    return taken
+
+
+def nearest(d: np.ndarray, k: int) -> np.ndarray:
+    """``(n + 1, k)``: each task's k nearest other tasks (row 0, the depot's, unused)."""
+    n = d.shape[0] - 1
+    k = max(1, min(k, n - 1))
+    if n < 2:
+        return np.zeros((n + 1, 0), dtype=np.int64)
+    tasks = d[1:, 1:].astype(np.float64)
+    np.fill_diagonal(tasks, np.inf)  # never oneself
+    near = np.argsort(tasks, axis=1, kind="stable")[:, :k] + 1
+    return np.vstack([np.zeros((1, k), dtype=np.int64), near.astype(np.int64)])
