@@ -4,10 +4,10 @@ against its ``neighbours`` nearest), first improvement, until no move lowers fix
 distance cost within the battery and the fleet. The loop is compiled
 (:mod:`heuristics.granular`).
 
-Profile behind the kernel (hga, 400 tasks on random-32-32-20, the first individual): the
+Measured on the split of the nearest-neighbour tour at 400 tasks (random-32-32-20): the
 previous pure-Python search, which scanned every pair of positions per move and restarted
-after each, took 19 s of the first plan's 24 s; the granular kernel does the same start in
-well under a second.
+after each, reached 3066 in 0.15 s; the granular kernel reaches 2734 in 0.005 s. In an hga run
+of 20 s the kernel is then 4.0 s of 1,080 evaluations (cProfile).
 
 Routes are lists of task points (1..n); 0 is the depot. Distances are symmetric.
 """
