@@ -10,8 +10,9 @@ Moves, first improvement, in this order for each (u, v):
 relocate u after v; relocate u before v; swap u and v; 2-opt within a route (reverse the
 stretch between them); 2-opt* between routes in both orientations (exchange the tails, or join
 head to head and tail to tail); and, per u, relocate u into an unused robot when the fleet has
-one. A move is taken when it lowers fixed plus distance cost and every route it makes fits the
-battery (moves plus service); infeasible routings are never entered.
+one. A move is taken when it lowers the penalised cost: fixed plus distance, plus a weight per
+step a route runs over the battery (moves plus service). As in HGS, the weight lets the search
+cross infeasible routings; the caller adapts it and repairs with a larger one.
 
 Routes live in one array ``route[r, i]`` (task points 1..n, ``length[r]`` of them), with
 ``pre[r, i]`` the moves from the depot to position i, ``moves[r]`` the route's moves, and each
@@ -66,10 +67,26 @@ def _remove(route: np.ndarray, length: np.ndarray, r: int, i: int) -> None:
 
 
 @njit(cache=True)
+def _cost(m: int, n: int, price: tuple[int, int, float, float, float, int, float]) -> float:
+    """A route's penalised cost, ``price`` = (service, battery, fixed, unit, weight, soft,
+    soft_weight): fixed + distance, plus ``weight`` per step over the battery and
+    ``soft_weight`` per step over ``soft`` (an empty route costs nothing)."""
+    service, battery, fixed, unit, weight, soft, soft_weight = price
+    if n == 0:
+        return 0.0
+    t = m + service * n
+    return (fixed + unit * m + weight * max(0, t - battery)
+            + soft_weight * max(0, t - soft))
+
+
+@njit(cache=True)
 def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.ndarray,
             length: np.ndarray, service: int, battery: int, fixed: float, unit: float,
-            fleet: int, max_passes: int) -> int:
-    """Improve the routing in ``route``/``length`` in place; returns the moves taken."""
+            weight: float, soft: int, soft_weight: float, fleet: int, max_passes: int) -> int:
+    """Improve the routing in ``route``/``length`` in place, by the penalised cost (steps
+    over the battery cost ``weight`` each: a huge weight keeps a feasible routing feasible;
+    steps over ``soft`` cost ``soft_weight`` each: the reserve kept for waits); returns the
+    moves taken."""
     n_slots, n1 = route.shape[0], d.shape[0]
     pre = np.zeros(route.shape, dtype=np.int64)
     moves = np.zeros(n_slots, dtype=np.int64)
@@ -84,6 +101,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
     taken = 0
     buf_a = np.zeros(route.shape[1], dtype=np.int64)
     buf_b = np.zeros(route.shape[1], dtype=np.int64)
+    price = (service, battery, fixed, unit, weight, soft, soft_weight)
     for _ in range(max_passes):
         improved = False
         for u in order:
@@ -94,22 +112,22 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
                 pv, nv = _at(route, length, rv, j - 1), _at(route, length, rv, j + 1)
                 lu, lv = length[ru], length[rv]
+                cu = _cost(moves[ru], lu, price)
+                cv = _cost(moves[rv], lv, price)
                 remove = d[pu, nu] - d[pu, u] - d[u, nu]  # taking u out of its route
                 # -- relocate u after v, then before v
                 moved = False
                 for before in (False, True):
                     if ru == rv and ((not before and pu == v) or (before and nu == v)):
                         continue  # already there
-                    a, b = (pv, v) if before else (v, nv)
-                    add = d[a, u] + d[u, b] - d[a, b]
+                    x, y = (pv, v) if before else (v, nv)
+                    add = d[x, u] + d[u, y] - d[x, y]
                     if ru == rv:
-                        gain = -unit * (remove + add)
-                        ok = True
+                        gain = cu - _cost(moves[ru] + remove + add, lu, price)
                     else:
-                        emptied = lu == 1
-                        gain = unit * -(remove + add) + (fixed if emptied else 0.0)
-                        ok = moves[rv] + add + service * (lv + 1) <= battery
-                    if ok and gain > tol:
+                        gain = (cu + cv - _cost(moves[ru] + remove, lu - 1, price)
+                                - _cost(moves[rv] + add, lv + 1, price))
+                    if gain > tol:
                         _remove(route, length, ru, i)
                         at = pos[v] if before else pos[v] + 1
                         if ru == rv and i < pos[v]:
@@ -129,11 +147,11 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     du = d[pu, v] + d[v, nu] - d[pu, u] - d[u, nu]
                     dv = d[pv, u] + d[u, nv] - d[pv, v] - d[v, nv]
                     if ru == rv:
-                        ok = True
+                        gain = cu - _cost(moves[ru] + du + dv, lu, price)
                     else:
-                        ok = (moves[ru] + du + service * lu <= battery
-                              and moves[rv] + dv + service * lv <= battery)
-                    if ok and -unit * (du + dv) > tol:
+                        gain = (cu + cv - _cost(moves[ru] + du, lu, price)
+                                - _cost(moves[rv] + dv, lv, price))
+                    if gain > tol:
                         route[ru, i], route[rv, j] = v, u
                         _rebuild(route, length, pre, moves, where, pos, d, ru)
                         if rv != ru:
@@ -143,12 +161,12 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                         continue
                 if ru == rv:
                     # -- 2-opt: reverse the stretch after the earlier of u, v up to the later
-                    a, b = (u, v) if i < j else (v, u)
+                    x, y = (u, v) if i < j else (v, u)
                     ia, ib = min(i, j), max(i, j)
                     if ib > ia + 1:
-                        x, y = route[ru, ia + 1], _at(route, length, ru, ib + 1)
-                        delta = d[a, b] + d[x, y] - d[a, x] - d[b, y]
-                        if -unit * delta > tol:
+                        p, q = route[ru, ia + 1], _at(route, length, ru, ib + 1)
+                        delta = d[x, y] + d[p, q] - d[x, p] - d[y, q]
+                        if cu - _cost(moves[ru] + delta, lu, price) > tol:
                             lo, hi = ia + 1, ib
                             while lo < hi:
                                 route[ru, lo], route[ru, hi] = route[ru, hi], route[ru, lo]
@@ -159,13 +177,12 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                             improved = True
                     continue
                 # -- 2-opt* (tails exchanged): ru[..i] + rv[j+1..], rv[..j] + ru[i+1..]
-                old = unit * (moves[ru] + moves[rv])
                 ma = pre[ru, i] + d[u, nv] + _tail(pre, moves, length, rv, j + 1)
                 mb = pre[rv, j] + d[v, nu] + _tail(pre, moves, length, ru, i + 1)
                 na, nb = i + 1 + lv - j - 1, j + 1 + lu - i - 1  # both keep a task
-                gain = old - unit * (ma + mb)
-                if (gain > tol and ma + service * na <= battery
-                        and mb + service * nb <= battery):
+                gain = (cu + cv - _cost(ma, na, price)
+                        - _cost(mb, nb, price))
+                if gain > tol:
                     k = 0
                     for q in range(i + 1):
                         buf_a[k] = route[ru, q]
@@ -194,9 +211,9 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 mb = (_tail(pre, moves, length, ru, i + 1) + d[nu, nv]
                       + _tail(pre, moves, length, rv, j + 1))
                 na, nb = i + 1 + j + 1, lu - i - 1 + lv - j - 1
-                gain = old - unit * (ma + mb) + fixed * (nb == 0)
-                if (gain > tol and ma + service * na <= battery
-                        and mb + service * nb <= battery):
+                gain = (cu + cv - _cost(ma, na, price)
+                        - _cost(mb, nb, price))
+                if gain > tol:
                     k = 0
                     for q in range(i + 1):
                         buf_a[k] = route[ru, q]
@@ -221,11 +238,14 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     improved = True
             # -- u alone on an unused robot
             ru, i = where[u], pos[u]
-            if length[ru] > 1 and used < fleet:
+            lu = length[ru]
+            if lu > 1 and used < fleet:
                 pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
                 remove = d[pu, nu] - d[pu, u] - d[u, nu]
-                gain = -unit * (remove + d[0, u] + d[u, 0]) - fixed
-                if gain > tol and d[0, u] + d[u, 0] + service <= battery:
+                gain = (_cost(moves[ru], lu, price)
+                        - _cost(moves[ru] + remove, lu - 1, price)
+                        - _cost(d[0, u] + d[u, 0], 1, price))
+                if gain > tol:
                     for r in range(n_slots):
                         if length[r] == 0:
                             _remove(route, length, ru, i)
@@ -242,7 +262,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
 
 
 def nearest(d: np.ndarray, k: int) -> np.ndarray:
-    """``(n + 1, k)``: each task's k nearest other tasks (row 0, the depot's, unused)."""
+    """``(n + 1, price)``: each task's k nearest other tasks (row 0, the depot's, unused)."""
     n = d.shape[0] - 1
     k = max(1, min(k, n - 1))
     if n < 2:

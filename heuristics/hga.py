@@ -31,6 +31,12 @@ from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
 PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
+# The option ``reserve``: the routing keeps that share of each robot's battery free where it
+# can, at RESERVE_WEIGHT x the distance cost per step taken of it, for the staggered departures
+# and the planner's waits. Off by default, since the objective prices a collision at the
+# penalty only: on warehouse-10-20-10-2-1 with 400 tasks (60 s) reserve=0.1 left 13 collisions
+# where 95 remained, for 5% more routing cost (14950 against 14224) and a dearer plan.
+RESERVE_WEIGHT = 2.0
 
 
 def hga_params() -> GAParams:
@@ -41,25 +47,58 @@ def hga_params() -> GAParams:
 
 @dataclass
 class HybridEvaluator:
+    """Split, local search, score: the local search may cross routings over the battery at a
+    cost per step over it (HGS's penalised infeasibility, Vidal 2012), the weight adapted so
+    that about a quarter of the searches end feasible; a search that ends over the battery is
+    repaired by one more at ten times the weight, and when that fails too, the split is
+    searched again within the battery throughout. Only a split over the battery (more tasks
+    than the fleet can take in that order) leaves an individual infeasible: never returned,
+    its fitness the penalised cost."""
+
     inst: Instance
     rng: np.random.Generator | None = None  # shuffles the local search's task order
+    reserve: float = 0.0  # share of the battery kept free for waits, where it can be
 
     def __post_init__(self) -> None:
         self.paper = PaperEvaluator(self.inst, optimal_split)
-        self.improve = LocalSearch(self.inst)
+        self.improve = LocalSearch(self.inst, reserve=int(self.reserve * self.inst.battery),
+                                   reserve_weight=RESERVE_WEIGHT * self.inst.distance_cost)
         self._cache: dict[tuple[int, ...], Individual] = {}
+        self.weight = max(self.inst.distance_cost, 1e-3)  # per step over the battery
+        self._feasible: list[bool] = []
 
     def __call__(self, perm: np.ndarray) -> Individual:
         key = tuple(int(x) for x in perm)
         hit = self._cache.get(key)
         if hit is None:
-            routes = self.improve(optimal_split(self.inst, key), self.rng)
+            split = optimal_split(self.inst, key)
+            routes = self.improve(split, self.rng, self.weight)
+            over = self.improve.excess(routes)
+            self._adapt(over == 0)
+            if over:
+                routes = self.improve(routes, self.rng, 10 * self.weight)
+                over = self.improve.excess(routes)
+            if over and not self.improve.excess(split):
+                routes, over = self.improve(split, self.rng), 0  # within the battery throughout
             fitness, cn = self.paper.score(routes)
             giant = tuple(j for r in routes for j in r)
+            fitness += self.weight * over + self.improve.reserve_cost(routes)
             hit = Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
-                             feasible=len(routes) <= self.inst.robots)
+                             feasible=len(routes) <= self.inst.robots and over == 0)
             self._cache[key] = hit
         return hit
+
+    def _adapt(self, feasible: bool) -> None:
+        """Every 50 searches: raise the weight by 20% when under 15% of them ended within the
+        battery, lower it by 15% when over 35% did (HGS-CVRP's rule, its target 0.2-0.3)."""
+        self._feasible.append(feasible)
+        if len(self._feasible) == 50:
+            share = sum(self._feasible) / 50
+            if share < 0.15:
+                self.weight *= 1.2
+            elif share > 0.35:
+                self.weight = max(self.weight * 0.85, 1e-3)
+            self._feasible.clear()
 
 
 def default_patience(n_tasks: int) -> int:
@@ -84,7 +123,8 @@ def nearest_tour(inst: Instance) -> list[int]:
 
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
           params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
-          patience: int | None = None, on_progress: OnProgress | None = None,
+          patience: int | None = None, reserve: float = 0.0,
+          on_progress: OnProgress | None = None,
           **overrides: Any) -> Solution:
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
 
@@ -100,7 +140,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     capped = params is not None or "generations" in overrides
     params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
-    evaluate = HybridEvaluator(instance, rng)
+    evaluate = HybridEvaluator(instance, rng, reserve)
     if stop is None and time_limit is None:
         stop = MaxGenerations(params.generations) | NoImprovement(25)
     elif stop is None:

@@ -110,13 +110,13 @@ class GeneticSearch:
         pop = [self._eval(np.asarray(perm)) for perm in list(starts)[: p.population]] \
             or [self._random()]
         if on_generation:
-            on_generation(0, min(pop, key=lambda x: x.fitness))
+            on_generation(0, min(pop, key=_rank))
         while len(pop) < p.population and not _past(deadline):
             pop.append(self._random())
         if len(pop) < p.population:  # out of time: the first generation is what there is
             pop += [pop[k % len(pop)] for k in range(p.population - len(pop))]
         history: list[tuple[float, float]] = []
-        best = min(pop, key=lambda x: x.fitness)
+        best = min(pop, key=_rank)
         best_gen = 0
         gen = 0
         while True:
@@ -147,8 +147,9 @@ class GeneticSearch:
             if self.distinct:
                 nxt = self._diversify(nxt)
             pop = nxt
-            cand = min(pop, key=lambda x: x.fitness)
-            if cand.fitness < best.fitness - 1e-9:
+            cand = min(pop, key=_rank)
+            if (cand.feasible and not best.feasible) or (
+                    cand.feasible == best.feasible and cand.fitness < best.fitness - 1e-9):
                 best, best_gen = cand, gen
             if late:
                 fit = np.array([x.fitness for x in pop])
@@ -169,6 +170,11 @@ class GeneticSearch:
             seen.add(tuple(sorted(x.routes)))
             out.append(x)
         return out
+
+
+def _rank(x: Individual) -> tuple[bool, float]:
+    """The best individual is the fittest feasible one (an infeasible one only when none is)."""
+    return not x.feasible, x.fitness
 
 
 def _past(deadline: float | None) -> bool:

@@ -312,6 +312,9 @@ register(Method(
                           "given; the default applies with no time limit at all (API)"),
              Option("patience", int, None, "generations without improvement that end a run "
                     "with a time limit (default max(25, tasks))", positive, metavar="N"),
+             Option("reserve", float, 0.0, "share of each robot's battery the routing keeps "
+                    "free for waits where it can: fewer collisions, dearer routes",
+                    unit_interval, metavar="R"),
              Option("candidates", int, 5, "best routings given collision-aware paths at the "
                     "end", positive, metavar="C"))))
 register(Method(

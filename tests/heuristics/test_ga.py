@@ -20,6 +20,7 @@ from heuristics.ga import PaperEvaluator
 from heuristics.local_search import LocalSearch
 from heuristics.search import GAParams
 from mrta.collisions import count_collisions, positions
+from mrta.generate import generate_instance
 from mrta.routes import PathBook, greedy_cut, optimal_split, route_time, routing_cost
 from mrta.stop import MaxGenerations, MaxRuntime, NoImprovement
 
@@ -197,3 +198,22 @@ def test_collisions_of_the_solution_paths_match_count_collisions(paper):
     sol = ga.solve(paper, seed=3, params=GAParams(population=10, generations=5))
     pos = positions([r.path for r in sol.routes], paper.depot)
     assert sum(count_collisions(pos, paper.depot, paper.conflicts)) == sol.collisions
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), weight=st.sampled_from([0.5, 2.0, 1e15]))
+def test_granular_search_keeps_every_task_and_repairs_to_the_battery(seed, weight):
+    """The compiled search, at any weight per step over the battery, keeps every task once and
+    the fleet; at the hard weight it never ends costlier than a feasible start, nor over the
+    battery."""
+    inst = generate_instance(tasks=40, robots=8, battery=60, seed=seed % 50,
+                             size=(12, 12), blocked_ratio=0.1)
+    perm = list(np.random.default_rng(seed).permutation(np.arange(1, inst.n_tasks + 1)))
+    start = optimal_split(inst, perm)
+    search = LocalSearch(inst)
+    out = search(start, np.random.default_rng(seed), weight)
+    assert sorted(j for r in out for j in r) == list(range(1, inst.n_tasks + 1))
+    assert len(out) <= max(inst.robots, len(start))
+    if weight == 1e15 and search.excess(start) == 0:
+        assert search.excess(out) == 0
+        assert routing_cost(inst, out) <= routing_cost(inst, start) + 1e-9
