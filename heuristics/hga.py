@@ -4,8 +4,12 @@ collision-aware path planning.
 
 - decoding: the optimal split of the permutation into routes under the battery, the fleet and
   the fixed cost (Prins 2004), instead of the greedy cut;
-- local search on the decoded routes (relocate, swap, 2-opt, 2-opt*), written back into the
-  chromosome (Lamarckian);
+- local search on the decoded routes (relocate, swap, 2-opt, 2-opt* over each task's 20
+  nearest, priced in O(1), compiled: :mod:`heuristics.granular`), written back into the
+  chromosome (Lamarckian); it may cross routings over the battery at an adaptive cost per step
+  over it, and repairs them (HGS's penalised infeasibility);
+- anytime: the split of the nearest-neighbour tour is the first individual, reported at once;
+  with a time limit (60 s by the registry's default) the budget is the stop, or the patience;
 - population management: duplicate routings are replaced by fresh random individuals;
 - paths: the most promising routings get collision-aware paths from the space-time planner
   (equal-length alternatives, waits where allowed, detours where they pay); the penalty is paid

@@ -16,7 +16,7 @@ from mrta.progress import Progress
 from mrta.solution import Route, Solution, Status, read_solution
 from mrta.validate import Report, Violation, validate
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def solve(instance: Instance | str | Path, method: str | None = None, *, seed: int = 1,
