@@ -67,6 +67,31 @@ def _remove(route: np.ndarray, length: np.ndarray, r: int, i: int) -> None:
 
 
 @njit(cache=True)
+def _exchange(route: np.ndarray, length: np.ndarray, buf_a: np.ndarray, buf_b: np.ndarray,
+              ru: int, rv: int, i: int, j: int, head_to_head: bool) -> None:
+    """2-opt* between routes ru and rv after positions i and j: the tails exchanged
+    (ru[..i] + rv[j+1..], rv[..j] + ru[i+1..]) or, ``head_to_head``, the heads joined
+    (ru[..i] + reversed(rv[..j]), reversed(ru[i+1..]) + rv[j+1..])."""
+    lu, lv = length[ru], length[rv]
+    na = nb = 0
+    for q in range(i + 1):
+        buf_a[na] = route[ru, q]
+        na += 1
+    for q in (range(j, -1, -1) if head_to_head else range(j + 1, lv)):
+        buf_a[na] = route[rv, q]
+        na += 1
+    for q in (range(lu - 1, i, -1) if head_to_head else range(j + 1)):
+        buf_b[nb] = route[ru if head_to_head else rv, q]
+        nb += 1
+    for q in (range(j + 1, lv) if head_to_head else range(i + 1, lu)):
+        buf_b[nb] = route[rv if head_to_head else ru, q]
+        nb += 1
+    route[ru, :na] = buf_a[:na]
+    route[rv, :nb] = buf_b[:nb]
+    length[ru], length[rv] = na, nb
+
+
+@njit(cache=True)
 def _cost(m: int, n: int, price: tuple[int, int, float, float, float, int, float]) -> float:
     """A route's penalised cost, ``price`` = (service, battery, fixed, unit, weight, soft,
     soft_weight): fixed + distance, plus ``weight`` per step over the battery and
@@ -183,23 +208,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 gain = (cu + cv - _cost(ma, na, price)
                         - _cost(mb, nb, price))
                 if gain > tol:
-                    k = 0
-                    for q in range(i + 1):
-                        buf_a[k] = route[ru, q]
-                        k += 1
-                    for q in range(j + 1, lv):
-                        buf_a[k] = route[rv, q]
-                        k += 1
-                    k = 0
-                    for q in range(j + 1):
-                        buf_b[k] = route[rv, q]
-                        k += 1
-                    for q in range(i + 1, lu):
-                        buf_b[k] = route[ru, q]
-                        k += 1
-                    route[ru, :na] = buf_a[:na]
-                    route[rv, :nb] = buf_b[:nb]
-                    length[ru], length[rv] = na, nb
+                    _exchange(route, length, buf_a, buf_b, ru, rv, i, j, False)
                     _rebuild(route, length, pre, moves, where, pos, d, ru)
                     _rebuild(route, length, pre, moves, where, pos, d, rv)
                     taken += 1
@@ -214,23 +223,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 gain = (cu + cv - _cost(ma, na, price)
                         - _cost(mb, nb, price))
                 if gain > tol:
-                    k = 0
-                    for q in range(i + 1):
-                        buf_a[k] = route[ru, q]
-                        k += 1
-                    for q in range(j, -1, -1):
-                        buf_a[k] = route[rv, q]
-                        k += 1
-                    k = 0
-                    for q in range(lu - 1, i, -1):
-                        buf_b[k] = route[ru, q]
-                        k += 1
-                    for q in range(j + 1, lv):
-                        buf_b[k] = route[rv, q]
-                        k += 1
-                    route[ru, :na] = buf_a[:na]
-                    route[rv, :nb] = buf_b[:nb]
-                    length[ru], length[rv] = na, nb
+                    _exchange(route, length, buf_a, buf_b, ru, rv, i, j, True)
                     _rebuild(route, length, pre, moves, where, pos, d, ru)
                     _rebuild(route, length, pre, moves, where, pos, d, rv)
                     used -= nb == 0
