@@ -21,8 +21,8 @@ starting Python and reading the instance.
 It prints each run as it finishes, one table per instance, the median ratios, the memory table
 and the targets of issue 11, and writes the rows to ``--csv`` (default reports/scale/scale.csv),
 the memory rows to memory.csv, the printed tables to table.txt and the figure
-(reports/scale/figure.py) to scale.png, all three beside the CSV. The full run takes about
-50 minutes (reports/scale/README.md). The maps are read from ../shared/maps.
+(reports/scale/figure.py) to scale.png, all three beside the CSV. The full run took 35 minutes
+(at most about 51: reports/scale/README.md). The maps are read from ../shared/maps.
 """
 
 from __future__ import annotations
