@@ -201,34 +201,27 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                             taken += 1
                             improved = True
                     continue
-                # -- 2-opt* (tails exchanged): ru[..i] + rv[j+1..], rv[..j] + ru[i+1..]
-                ma = pre[ru, i] + d[u, nv] + _tail(pre, moves, length, rv, j + 1)
-                mb = pre[rv, j] + d[v, nu] + _tail(pre, moves, length, ru, i + 1)
-                na, nb = i + 1 + lv - j - 1, j + 1 + lu - i - 1  # both keep a task
-                gain = (cu + cv - _cost(ma, na, price)
-                        - _cost(mb, nb, price))
-                if gain > tol:
-                    _exchange(route, length, buf_a, buf_b, ru, rv, i, j, False)
-                    _rebuild(route, length, pre, moves, where, pos, d, ru)
-                    _rebuild(route, length, pre, moves, where, pos, d, rv)
-                    taken += 1
-                    improved = True
-                    continue
-                # -- 2-opt* (head to head): ru[..i] + reversed(rv[..j]),
-                #    reversed(ru[i+1..]) + rv[j+1..]
-                ma = pre[ru, i] + d[u, v] + pre[rv, j]
-                mb = (_tail(pre, moves, length, ru, i + 1) + d[nu, nv]
-                      + _tail(pre, moves, length, rv, j + 1))
-                na, nb = i + 1 + j + 1, lu - i - 1 + lv - j - 1
-                gain = (cu + cv - _cost(ma, na, price)
-                        - _cost(mb, nb, price))
-                if gain > tol:
-                    _exchange(route, length, buf_a, buf_b, ru, rv, i, j, True)
-                    _rebuild(route, length, pre, moves, where, pos, d, ru)
-                    _rebuild(route, length, pre, moves, where, pos, d, rv)
-                    used -= nb == 0
-                    taken += 1
-                    improved = True
+                # -- 2-opt*, the tails exchanged (ru[..i] + rv[j+1..], rv[..j] + ru[i+1..]),
+                #    then head to head (ru[..i] + reversed(rv[..j]),
+                #    reversed(ru[i+1..]) + rv[j+1..])
+                for head in (False, True):
+                    if head:
+                        ma = pre[ru, i] + d[u, v] + pre[rv, j]
+                        mb = (_tail(pre, moves, length, ru, i + 1) + d[nu, nv]
+                              + _tail(pre, moves, length, rv, j + 1))
+                        na, nb = i + 1 + j + 1, lu - i - 1 + lv - j - 1
+                    else:
+                        ma = pre[ru, i] + d[u, nv] + _tail(pre, moves, length, rv, j + 1)
+                        mb = pre[rv, j] + d[v, nu] + _tail(pre, moves, length, ru, i + 1)
+                        na, nb = i + 1 + lv - j - 1, j + 1 + lu - i - 1  # both keep a task
+                    if cu + cv - _cost(ma, na, price) - _cost(mb, nb, price) > tol:
+                        _exchange(route, length, buf_a, buf_b, ru, rv, i, j, head)
+                        _rebuild(route, length, pre, moves, where, pos, d, ru)
+                        _rebuild(route, length, pre, moves, where, pos, d, rv)
+                        used -= nb == 0
+                        taken += 1
+                        improved = True
+                        break
             # -- u alone on an unused robot
             ru, i = where[u], pos[u]
             lu = length[ru]
