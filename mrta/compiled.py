@@ -15,9 +15,28 @@ array. Without numba the kernels run as plain Python, slowly.
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+
+def _cache_dir() -> str:
+    """Where numba keeps the compiled kernels: the user's cache folder, not the package's
+    ``__pycache__`` (a folder numba writes into site-packages outlives ``pip uninstall`` and,
+    left empty of modules, shadows a later editable install of the same package)."""
+    base = os.environ.get("XDG_CACHE_HOME")
+    if not base:
+        try:
+            base = str(Path.home() / ".cache")
+        except RuntimeError:  # no home directory
+            base = tempfile.gettempdir()
+    return str(Path(base) / "mrta" / "numba")
+
+
+os.environ.setdefault("NUMBA_CACHE_DIR", _cache_dir())  # read when numba is first imported
 
 try:
     from numba import njit
