@@ -15,6 +15,7 @@ array. Without numba the kernels run as plain Python, slowly.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -23,20 +24,30 @@ from typing import Any
 import numpy as np
 
 
-def _cache_dir() -> str:
+def _cache_dir() -> str | None:
     """Where numba keeps the compiled kernels: the user's cache folder, not the package's
     ``__pycache__`` (a folder numba writes into site-packages outlives ``pip uninstall`` and,
-    left empty of modules, shadows a later editable install of the same package)."""
-    base = os.environ.get("XDG_CACHE_HOME")
-    if not base:
+    left empty of modules, shadows a later editable install of the same package); the temporary
+    folder where that cannot be written; None (numba's own choice) where neither can."""
+    bases = [os.environ.get("XDG_CACHE_HOME") or ""]
+    with contextlib.suppress(RuntimeError):  # no home directory
+        bases.append(str(Path.home() / ".cache"))
+    bases.append(tempfile.gettempdir())
+    for base in filter(None, bases):
+        folder = Path(base) / "mrta" / "numba"
         try:
-            base = str(Path.home() / ".cache")
-        except RuntimeError:  # no home directory
-            base = tempfile.gettempdir()
-    return str(Path(base) / "mrta" / "numba")
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return str(folder)
+    return None
 
 
-os.environ.setdefault("NUMBA_CACHE_DIR", _cache_dir())  # read when numba is first imported
+if "NUMBA_CACHE_DIR" not in os.environ:  # read when numba is first imported
+    _folder = _cache_dir()
+    if _folder is not None:
+        os.environ["NUMBA_CACHE_DIR"] = _folder
 
 try:
     from numba import njit
