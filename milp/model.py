@@ -227,6 +227,9 @@ def _effective(inst: Instance, robots: int | None, horizon: int | None, options:
     return k_count, horizon, opts
 
 
+ESTIMATE_CHUNK = 1 << 20  # cells per block of the arc count in estimate()
+
+
 def estimate(instance: Instance, robots: int | None = None, horizon: int | None = None,
              options: Options | None = None, cutoff: bool = False, floor: bool = False,
              assignment: list[frozenset[int]] | None = None) -> ModelSize:
@@ -235,25 +238,36 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     array as long as the horizon is made, so a battery of 10**9 is measured, not built."""
     inst = instance
     K, H, opts = _effective(inst, robots, horizon, options, assignment)
-    s, depot, nb = inst.service_time, inst.depot, inst.grid.neighbors
+    s, depot, grid = inst.service_time, inst.depot, inst.grid
     first, last = _windows(inst, H, opts.prune)
     enter_last, no_wait = _entry_windows(inst, last)
     n_t = np.maximum(0, last - first + 1)
     n_in = np.maximum(0, enter_last - first + 1)  # nodes an arc may enter
     nodes = int(n_t.sum())
     wait = inst.allow_wait
-    dn = nb[depot][nb[depot] >= 0]
+    dn = grid.neighbors_of(np.array([depot]))[0]
+    dn = dn[dn >= 0]
     # departures at every step with waits (waiting on the depot first), else at t = 0 only
     depart = int(n_in[dn].sum()) if wait else int(((first[dn] <= 1)
                                                     & (enter_last[dn] >= 1)).sum())
-    u = np.repeat(np.arange(inst.grid.size), nb.shape[1])
-    v = nb.ravel()
-    live = (v >= 0) & (n_t[u] > 0)
-    u, v = u[live], v[live]
-    into = v == depot
-    ret = int(n_t[u[into]].sum())
-    u, v = u[~into], v[~into]
-    moves = int(_overlap(first[u], last[u], first[v] - 1, enter_last[v] - 1).sum())
+    # the arcs, counted over the cells in chunks: one (cells x slots) block at a time, so the
+    # count of a 25-million-cell grid needs no array of its 200 million moves
+    ret = moves = n_edges = 0
+    for lo in range(0, grid.size, ESTIMATE_CHUNK):
+        cells = np.arange(lo, min(grid.size, lo + ESTIMATE_CHUNK))
+        nbc = grid.neighbors_of(cells)
+        u = np.repeat(cells, nbc.shape[1])
+        v = nbc.ravel()
+        live = (v >= 0) & (n_t[u] > 0)
+        u, v = u[live], v[live]
+        into = v == depot
+        ret += int(n_t[u[into]].sum())
+        u, v = u[~into], v[~into]
+        moves += int(_overlap(first[u], last[u], first[v] - 1, enter_last[v] - 1).sum())
+        if inst.swap_conflicts:
+            a, b = u[u < v], v[u < v]
+            n_edges += int(np.maximum(0, np.minimum(enter_last[a], enter_last[b])
+                                      - np.maximum(first[a], first[b])).sum())
     waits = int(np.maximum(0, n_t - 1)[~no_wait].sum()) if wait else 0
     arcs = depart + ret + moves + waits
     tasks = np.asarray(inst.tasks, dtype=np.int64)
@@ -268,13 +282,14 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
             lo, hi = int(first[j]), int(last[j]) - s
             if hi < lo:
                 continue
-            nbr = nb[j][nb[j] >= 0]
+            row = grid.neighbors_of(np.array([j]))[0]
+            nbr = row[row >= 0]
             nbr = nbr[nbr != depot]
             indeg += int(_overlap(np.full(len(nbr), lo), np.full(len(nbr), hi), first[nbr] + 1,
                                   last[nbr] + 1).sum())
             if wait and inst.pass_through:
                 indeg += hi - lo
-            if depot in nb[j]:
+            if depot in row:
                 indeg += (hi - lo + 1) if wait else int(lo <= 1 <= hi)
         rows += K * n_y
         nnz += K * (indeg + n_y)
@@ -283,12 +298,7 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
     if n_c:
         rows += n_c
         nnz += pairs * (2 * (heads + s * n_y) + nodes)
-    n_edges = 0
-    if inst.swap_conflicts and inst.penalty > 0 and pairs:
-        a, b = u[u < v], v[u < v]
-        n_edges = int(np.maximum(0, np.minimum(enter_last[a], enter_last[b])
-                                 - np.maximum(first[a], first[b])).sum())
-    n_s = pairs * n_edges
+    n_s = pairs * n_edges if inst.swap_conflicts and inst.penalty > 0 else 0
     rows += 2 * n_s
     nnz += 6 * n_s
     if opts.symmetry and K > 1:
