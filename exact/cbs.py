@@ -33,7 +33,7 @@ import numpy as np
 
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
-from mrta.planner import trace_back
+from mrta.planner import settle_step, trace_back
 
 INF = math.inf
 MAX_ORDERS = 400  # task orders per robot within the slack; beyond, the search gives up
@@ -213,21 +213,8 @@ class LowLevel:
                 better = cost < new
                 new = np.where(better, cost, new)
                 arg = np.where(better, np.int8(wait_code), arg)
-            new[:, depot] = INF
-            arg[:, depot] = -1
-            if inst.allow_wait and np.isfinite(cost[0, depot]):
-                new[0, depot] = cost[0, depot]
-                arg[0, depot] = depot_wait_code
-            for k, done in pending.pop(t + 1, []):
-                j = targets[k - 1]
-                if done < new[k, j]:
-                    new[k, j] = done
-                    arg[k, j] = serve_code
-            if s == 0:
-                for k, j in enumerate(targets):
-                    if new[k, j] < new[k + 1, j]:
-                        new[k + 1, j] = new[k, j]
-                        arg[k + 1, j] = instant_code
+            settle_step(inst, new, arg, cost, depot, pending.pop(t + 1, []), targets, 0.0,
+                        depot_wait_code, serve_code, instant_code)
             for f in forbid.get(t + 1, ()):
                 new[:, f] = INF
             if t + 1 in pin:

@@ -213,27 +213,39 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         if closed is not None:
             new[closed] = np.inf
             arg[closed] = -1
-        new[:, depot] = np.inf  # the depot is never entered mid-route ...
-        arg[:, depot] = -1
-        if inst.allow_wait and np.isfinite(cost[0, depot]):  # ... but may be waited at first
-            new[0, depot] = cost[0, depot] + EPS
-            arg[0, depot] = depot_wait_code
-        for k, c in pending.pop(t + 1, []):
-            j = tasks[k - 1]
-            if c < new[k, j]:
-                new[k, j] = c
-                arg[k, j] = serve_code
-        if s == 0:  # arriving at the next task serves it at once
-            for k, j in enumerate(tasks):
-                if new[k, j] < new[k + 1, j]:
-                    new[k + 1, j] = new[k, j]
-                    arg[k + 1, j] = instant_code
+        settle_step(inst, new, arg, cost, depot, pending.pop(t + 1, []), tasks, EPS,
+                    depot_wait_code, serve_code, instant_code)
         back.append(arg)
         cost = new
     if end_t < 0:
         raise ValueError("no path serves these tasks within the battery")
     return trace_back(nb, depot, s, back, end_t, end_cell, m, wait_code, serve_code,
                       depot_wait_code, instant_code)
+
+
+def settle_step(inst: Instance, new: np.ndarray, arg: np.ndarray, cost: np.ndarray, depot: int,
+                ending: Sequence[tuple[int, float]], tasks: Sequence[int], depot_wait: float,
+                depot_wait_code: int, serve_code: int, instant_code: int) -> None:
+    """The end of one step of the space-time search (``new``/``arg`` at stage x cell, from
+    ``cost`` one step before), shared with exact's conflict-based search: the depot is never
+    entered mid-route but may be waited at first (at ``depot_wait`` a step); the services in
+    ``ending`` ((stage, cost) pairs) end now at their task; with no service time, arriving at
+    the next task serves it at once."""
+    new[:, depot] = np.inf
+    arg[:, depot] = -1
+    if inst.allow_wait and np.isfinite(cost[0, depot]):
+        new[0, depot] = cost[0, depot] + depot_wait
+        arg[0, depot] = depot_wait_code
+    for k, c in ending:
+        j = tasks[k - 1]
+        if c < new[k, j]:
+            new[k, j] = c
+            arg[k, j] = serve_code
+    if inst.service_time == 0:
+        for k, j in enumerate(tasks):
+            if new[k, j] < new[k + 1, j]:
+                new[k + 1, j] = new[k, j]
+                arg[k + 1, j] = instant_code
 
 
 def trace_back(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t: int,
