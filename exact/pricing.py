@@ -91,6 +91,14 @@ def _grow(a: np.ndarray, size: int) -> np.ndarray:
 
 
 @njit(cache=True)
+def _widen(a: np.ndarray, width: int) -> np.ndarray:
+    """``a`` (rows x columns) copied into the first columns of a rows x ``width`` array."""
+    b = np.empty((a.shape[0], width), dtype=a.dtype)
+    b[:, : a.shape[1]] = a
+    return b
+
+
+@njit(cache=True)
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
           relaxed: bool, max_labels: int, max_routes: int, tol: float, half: int,
@@ -258,21 +266,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             lcut[nl] = nb
             if cnt[j] == at.shape[1]:
                 width2 = 2 * at.shape[1]
-                bigger = np.empty((n1, width2), dtype=np.int64)
-                bigger[:, : at.shape[1]] = at
-                at = bigger
-                bt = np.empty((n1, width2), dtype=np.int64)
-                bt[:, : at_t.shape[1]] = at_t
-                at_t = bt
-                bc = np.empty((n1, width2), dtype=np.float64)
-                bc[:, : at_c.shape[1]] = at_c
-                at_c = bc
-                bm = np.empty((n1, width2), dtype=np.int64)
-                bm[:, : at_m.shape[1]] = at_m
-                at_m = bm
-                bb = np.empty((n1, width2), dtype=np.int64)
-                bb[:, : at_b.shape[1]] = at_b
-                at_b = bb
+                at, at_t, at_c = _widen(at, width2), _widen(at_t, width2), _widen(at_c, width2)
+                at_m, at_b = _widen(at_m, width2), _widen(at_b, width2)
             at[j, cnt[j]] = nl
             at_t[j, cnt[j]], at_c[j, cnt[j]], at_m[j, cnt[j]] = nt, nc, nm
             at_b[j, cnt[j]] = nb
