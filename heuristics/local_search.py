@@ -33,6 +33,8 @@ class LocalSearch:
 
     def reserve_cost(self, routes: Routes) -> float:
         """The reserve's price: ``reserve_weight`` per step a route takes of the reserve."""
+        if not (self.reserve and self.reserve_weight):
+            return 0.0  # no reserve (the default): nothing to count per evaluation
         soft = self.b - self.reserve
         return self.reserve_weight * sum(
             max(0, route_moves(self.d, r) + self.s * len(r) - soft) for r in routes)
