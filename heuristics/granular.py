@@ -11,8 +11,10 @@ relocate u after v; relocate u before v; swap u and v; 2-opt within a route (rev
 stretch between them); 2-opt* between routes in both orientations (exchange the tails, or join
 head to head and tail to tail); and, per u, relocate u into an unused robot when the fleet has
 one. A move is taken when it lowers the penalised cost: fixed plus distance, plus a weight per
-step a route runs over the battery (moves plus service). As in HGS, the weight lets the search
-cross infeasible routings; the caller adapts it and repairs with a larger one.
+step a route runs over its robot's battery (moves plus service; each slot of ``route`` has its
+own, ``cap[r]``, for the staggered departures of :mod:`heuristics.local_search`). As in HGS,
+the weight lets the search cross infeasible routings; the caller adapts it and repairs with a
+larger one.
 
 Routes live in one array ``route[r, i]`` (task points 1..n, ``length[r]`` of them), with
 ``pre[r, i]`` the moves from the depot to position i, ``moves[r]`` the route's moves, and each
@@ -92,26 +94,27 @@ def _exchange(route: np.ndarray, length: np.ndarray, buf_a: np.ndarray, buf_b: n
 
 
 @njit(cache=True)
-def _cost(m: int, n: int, price: tuple[int, int, float, float, float, int, float]) -> float:
-    """A route's penalised cost, ``price`` = (service, battery, fixed, unit, weight, soft,
-    soft_weight): fixed + distance, plus ``weight`` per step over the battery and
-    ``soft_weight`` per step over ``soft`` (an empty route costs nothing)."""
-    service, battery, fixed, unit, weight, soft, soft_weight = price
+def _cost(m: int, n: int, price: tuple[int, float, float, float, int, float], cap: int) -> float:
+    """A route's penalised cost, ``price`` = (service, fixed, unit, weight, reserve,
+    soft_weight), on a robot whose battery is ``cap``: fixed + distance, plus ``weight`` per
+    step over ``cap`` and ``soft_weight`` per step into the last ``reserve`` steps of it (an
+    empty route costs nothing)."""
+    service, fixed, unit, weight, reserve, soft_weight = price
     if n == 0:
         return 0.0
     t = m + service * n
-    return (fixed + unit * m + weight * max(0, t - battery)
-            + soft_weight * max(0, t - soft))
+    return (fixed + unit * m + weight * max(0, t - cap)
+            + soft_weight * max(0, t - (cap - reserve)))
 
 
 @njit(cache=True)
 def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.ndarray,
-            length: np.ndarray, service: int, battery: int, fixed: float, unit: float,
-            weight: float, soft: int, soft_weight: float, fleet: int, max_passes: int) -> int:
+            length: np.ndarray, service: int, cap: np.ndarray, fixed: float, unit: float,
+            weight: float, reserve: int, soft_weight: float, fleet: int, max_passes: int) -> int:
     """Improve the routing in ``route``/``length`` in place, by the penalised cost (steps
-    over the battery cost ``weight`` each: a huge weight keeps a feasible routing feasible;
-    steps over ``soft`` cost ``soft_weight`` each: the reserve kept for waits); returns the
-    moves taken."""
+    over route r's battery ``cap[r]`` cost ``weight`` each: a huge weight keeps a feasible
+    routing feasible; steps into its last ``reserve`` cost ``soft_weight`` each: the reserve
+    kept for waits); returns the moves taken."""
     n_slots, n1 = route.shape[0], d.shape[0]
     pre = np.zeros(route.shape, dtype=np.int64)
     moves = np.zeros(n_slots, dtype=np.int64)
@@ -126,7 +129,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
     taken = 0
     buf_a = np.zeros(route.shape[1], dtype=np.int64)
     buf_b = np.zeros(route.shape[1], dtype=np.int64)
-    price = (service, battery, fixed, unit, weight, soft, soft_weight)
+    price = (service, fixed, unit, weight, reserve, soft_weight)
     for _ in range(max_passes):
         improved = False
         for u in order:
@@ -137,8 +140,8 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
                 pv, nv = _at(route, length, rv, j - 1), _at(route, length, rv, j + 1)
                 lu, lv = length[ru], length[rv]
-                cu = _cost(moves[ru], lu, price)
-                cv = _cost(moves[rv], lv, price)
+                cu = _cost(moves[ru], lu, price, cap[ru])
+                cv = _cost(moves[rv], lv, price, cap[rv])
                 remove = d[pu, nu] - d[pu, u] - d[u, nu]  # taking u out of its route
                 # -- relocate u after v, then before v
                 moved = False
@@ -148,10 +151,10 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     x, y = (pv, v) if before else (v, nv)
                     add = d[x, u] + d[u, y] - d[x, y]
                     if ru == rv:
-                        gain = cu - _cost(moves[ru] + remove + add, lu, price)
+                        gain = cu - _cost(moves[ru] + remove + add, lu, price, cap[ru])
                     else:
-                        gain = (cu + cv - _cost(moves[ru] + remove, lu - 1, price)
-                                - _cost(moves[rv] + add, lv + 1, price))
+                        gain = (cu + cv - _cost(moves[ru] + remove, lu - 1, price, cap[ru])
+                                - _cost(moves[rv] + add, lv + 1, price, cap[rv]))
                     if gain > tol:
                         _remove(route, length, ru, i)
                         at = pos[v] if before else pos[v] + 1
@@ -172,10 +175,10 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     du = d[pu, v] + d[v, nu] - d[pu, u] - d[u, nu]
                     dv = d[pv, u] + d[u, nv] - d[pv, v] - d[v, nv]
                     if ru == rv:
-                        gain = cu - _cost(moves[ru] + du + dv, lu, price)
+                        gain = cu - _cost(moves[ru] + du + dv, lu, price, cap[ru])
                     else:
-                        gain = (cu + cv - _cost(moves[ru] + du, lu, price)
-                                - _cost(moves[rv] + dv, lv, price))
+                        gain = (cu + cv - _cost(moves[ru] + du, lu, price, cap[ru])
+                                - _cost(moves[rv] + dv, lv, price, cap[rv]))
                     if gain > tol:
                         route[ru, i], route[rv, j] = v, u
                         _rebuild(route, length, pre, moves, where, pos, d, ru)
@@ -191,7 +194,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     if ib > ia + 1:
                         p, q = route[ru, ia + 1], _at(route, length, ru, ib + 1)
                         delta = d[x, y] + d[p, q] - d[x, p] - d[y, q]
-                        if cu - _cost(moves[ru] + delta, lu, price) > tol:
+                        if cu - _cost(moves[ru] + delta, lu, price, cap[ru]) > tol:
                             lo, hi = ia + 1, ib
                             while lo < hi:
                                 route[ru, lo], route[ru, hi] = route[ru, hi], route[ru, lo]
@@ -214,7 +217,8 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                         ma = pre[ru, i] + d[u, nv] + _tail(pre, moves, length, rv, j + 1)
                         mb = pre[rv, j] + d[v, nu] + _tail(pre, moves, length, ru, i + 1)
                         na, nb = i + 1 + lv - j - 1, j + 1 + lu - i - 1  # both keep a task
-                    if cu + cv - _cost(ma, na, price) - _cost(mb, nb, price) > tol:
+                    if (cu + cv - _cost(ma, na, price, cap[ru])
+                            - _cost(mb, nb, price, cap[rv]) > tol):
                         _exchange(route, length, buf_a, buf_b, ru, rv, i, j, head)
                         _rebuild(route, length, pre, moves, where, pos, d, ru)
                         _rebuild(route, length, pre, moves, where, pos, d, rv)
@@ -226,29 +230,30 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
             ru, i = where[u], pos[u]
             lu = length[ru]
             if lu > 1 and used < fleet:
+                free = -1  # the unused robot with the most battery
+                for r in range(n_slots):
+                    if length[r] == 0 and (free < 0 or cap[r] > cap[free]):
+                        free = r
                 pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
                 remove = d[pu, nu] - d[pu, u] - d[u, nu]
-                gain = (_cost(moves[ru], lu, price)
-                        - _cost(moves[ru] + remove, lu - 1, price)
-                        - _cost(d[0, u] + d[u, 0], 1, price))
-                if gain > tol:
-                    for r in range(n_slots):
-                        if length[r] == 0:
-                            _remove(route, length, ru, i)
-                            _insert(route, length, r, 0, u)
-                            _rebuild(route, length, pre, moves, where, pos, d, ru)
-                            _rebuild(route, length, pre, moves, where, pos, d, r)
-                            used += 1
-                            taken += 1
-                            improved = True
-                            break
+                gain = (_cost(moves[ru], lu, price, cap[ru])
+                        - _cost(moves[ru] + remove, lu - 1, price, cap[ru])
+                        - _cost(d[0, u] + d[u, 0], 1, price, cap[free]))
+                if free >= 0 and gain > tol:
+                    _remove(route, length, ru, i)
+                    _insert(route, length, free, 0, u)
+                    _rebuild(route, length, pre, moves, where, pos, d, ru)
+                    _rebuild(route, length, pre, moves, where, pos, d, free)
+                    used += 1
+                    taken += 1
+                    improved = True
         if not improved:
             break
     return taken
 
 
 def nearest(d: np.ndarray, k: int) -> np.ndarray:
-    """``(n + 1, price)``: each task's k nearest other tasks (row 0, the depot's, unused)."""
+    """``(n + 1, k)``: each task's k nearest other tasks (row 0, the depot's, unused)."""
     n = d.shape[0] - 1
     k = max(1, min(k, n - 1))
     if n < 2:

@@ -41,6 +41,13 @@ PLANNING_END = 0.95  # share of the time limit by which the collision-aware path
 # penalty only: on warehouse-10-20-10-2-1 with 400 tasks (60 s) reserve=0.1 left 13 collisions
 # where 95 remained, for 5% more routing cost (14950 against 14224) and a dearer plan.
 RESERVE_WEIGHT = 2.0
+# The option ``stagger`` = W: the robots' batteries form a staircase (the k-th longest route
+# ends k // W steps before the battery, in the split and the local search), so that robots can
+# leave the depot one after another. Off by default for the same reason: measured on the same
+# instance (40 s, seed 1, 25 robots used without it), W = 8 left 11 collisions of 65 for 3.8%
+# more cost (14771 against 14235), W = 2 one for 12% more, W = 1 none for 33% more (34 robots).
+# Under the paper's prices a collision (0.6) is cheaper than one move (2), so neither a detour
+# nor a shorter route pays for itself; the plan with collisions is the cheaper one.
 
 
 def hga_params() -> GAParams:
@@ -62,11 +69,13 @@ class HybridEvaluator:
     inst: Instance
     rng: np.random.Generator | None = None  # shuffles the local search's task order
     reserve: float = 0.0  # share of the battery kept free for waits, where it can be
+    stagger: int = 0  # robots per step of the batteries' staircase (0: none)
 
     def __post_init__(self) -> None:
         self.paper = PaperEvaluator(self.inst, optimal_split)
         self.improve = LocalSearch(self.inst, reserve=int(self.reserve * self.inst.battery),
-                                   reserve_weight=RESERVE_WEIGHT * self.inst.distance_cost)
+                                   reserve_weight=RESERVE_WEIGHT * self.inst.distance_cost,
+                                   stagger=self.stagger)
         self._cache: dict[tuple[int, ...], Individual] = {}
         self.weight = max(self.inst.distance_cost, 1e-3)  # per step over the battery
         self._feasible: list[bool] = []
@@ -75,7 +84,7 @@ class HybridEvaluator:
         key = tuple(int(x) for x in perm)
         hit = self._cache.get(key)
         if hit is None:
-            split = optimal_split(self.inst, key)
+            split = optimal_split(self.inst, key, self.stagger)
             routes = self.improve(split, self.rng, self.weight)
             over = self.improve.excess(routes)
             self._adapt(over == 0)
@@ -87,8 +96,9 @@ class HybridEvaluator:
             fitness, cn = self.paper.score(routes)
             giant = tuple(j for r in routes for j in r)
             fitness += self.weight * over + self.improve.reserve_cost(routes)
+            within = over == 0 or not self.improve.excess(routes, staircase=False)
             hit = Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
-                             feasible=len(routes) <= self.inst.robots and over == 0)
+                             feasible=len(routes) <= self.inst.robots and within)
             self._cache[key] = hit
         return hit
 
@@ -127,7 +137,7 @@ def nearest_tour(inst: Instance) -> list[int]:
 
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
           params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
-          patience: int | None = None, reserve: float = 0.0,
+          patience: int | None = None, reserve: float = 0.0, stagger: int = 0,
           on_progress: OnProgress | None = None,
           **overrides: Any) -> Solution:
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
@@ -144,7 +154,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     capped = params is not None or "generations" in overrides
     params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
-    evaluate = HybridEvaluator(instance, rng, reserve)
+    evaluate = HybridEvaluator(instance, rng, reserve, stagger)
     if stop is None and time_limit is None:
         stop = MaxGenerations(params.generations) | NoImprovement(25)
     elif stop is None:

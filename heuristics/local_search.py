@@ -3,8 +3,12 @@ swap, 2-opt within a route and 2-opt* between routes, over granular neighbourhoo
 against its ``neighbours`` nearest), first improvement, until no move lowers fixed plus
 distance cost within the fleet, and within the battery or at a cost per step over it; with a
 ``reserve``, each step a route takes of the last ``reserve`` steps of the battery costs
-``reserve_weight`` (slack kept for the waits that avoid collisions). The loop is compiled
-(:mod:`heuristics.granular`).
+``reserve_weight`` (slack kept for the waits that avoid collisions). With ``stagger`` = w,
+the robots' batteries form a staircase: the k-th longest route (from 0) must end ``k // w``
+steps before the battery, so that at most w robots have no slack, at most w one step of it,
+and so on: each can leave the depot up to ``k // w`` steps late, and the planner's staggered
+departures (:mod:`mrta.stagger`) have the room they need where waits are allowed. The loop is
+compiled (:mod:`heuristics.granular`).
 
 Measured on the split of the nearest-neighbour tour at 400 tasks (random-32-32-20): the
 previous pure-Python search, which scanned every pair of positions per move and restarted
@@ -27,26 +31,41 @@ HARD = 1e15  # the weight per step over the battery that keeps a feasible routin
 
 
 class LocalSearch:
-    def excess(self, routes: Routes) -> int:
-        """Steps over the battery, summed over the routes."""
-        return sum(max(0, route_moves(self.d, r) + self.s * len(r) - self.b) for r in routes)
+    def excess(self, routes: Routes, staircase: bool = True) -> int:
+        """Steps over the robots' batteries (the staircase's, with ``stagger``, unless
+        ``staircase`` is false), summed over the routes, the longest route on the robot with
+        the most battery."""
+        t = self._times(routes)
+        caps = self.caps(len(t)) if staircase else self.b
+        return int(np.maximum(0, t - caps).sum())
 
     def reserve_cost(self, routes: Routes) -> float:
         """The reserve's price: ``reserve_weight`` per step a route takes of the reserve."""
         if not (self.reserve and self.reserve_weight):
             return 0.0  # no reserve (the default): nothing to count per evaluation
-        soft = self.b - self.reserve
-        return self.reserve_weight * sum(
-            max(0, route_moves(self.d, r) + self.s * len(r) - soft) for r in routes)
+        soft = self.caps(len(routes)) - self.reserve
+        return self.reserve_weight * float(np.maximum(0, self._times(routes) - soft).sum())
+
+    def caps(self, slots: int) -> np.ndarray:
+        """The batteries of ``slots`` robots, most first: all the battery, or the staircase."""
+        if not self.stagger:
+            return np.full(slots, self.b, dtype=np.int64)
+        return self.b - np.arange(slots, dtype=np.int64) // self.stagger
+
+    def _times(self, routes: Routes) -> np.ndarray:
+        """Route times (moves plus service), longest first."""
+        t = [route_moves(self.d, r) + self.s * len(r) for r in routes if r]
+        return np.sort(np.asarray(t, dtype=np.int64))[::-1]
 
     def __init__(self, inst: Instance, max_passes: int = 50, neighbours: int = NEIGHBOURS,
-                 reserve: int = 0, reserve_weight: float = 0.0):
+                 reserve: int = 0, reserve_weight: float = 0.0, stagger: int = 0):
         self.d = inst.paths.matrix.astype(np.int64)
         self.near = nearest(self.d, neighbours)
         self.s, self.b, self.fleet = inst.service_time, inst.battery, inst.robots
         self.fc, self.dc = inst.fixed_cost, inst.distance_cost
         self.max_passes = max_passes
         self.reserve, self.reserve_weight = reserve, reserve_weight  # steps kept for waits
+        self.stagger = stagger  # robots per step of departure slack (0: every one full)
         self.n = inst.n_tasks
 
     def __call__(self, routes: Routes, rng: np.random.Generator | None = None,
@@ -54,6 +73,8 @@ class LocalSearch:
         """The improved routes; ``rng`` shuffles the order in which tasks are tried, and
         ``weight`` is the cost of a step over the battery (the default: never go over)."""
         routes = [list(r) for r in routes if r]
+        if self.stagger:  # the longest route on the fullest battery
+            routes.sort(key=lambda r: -(route_moves(self.d, r) + self.s * len(r)))
         slots = max(len(routes), min(self.fleet, self.n))
         table = np.zeros((slots, self.n + 1), dtype=np.int64)
         length = np.zeros(slots, dtype=np.int64)
@@ -63,6 +84,6 @@ class LocalSearch:
         order = np.arange(1, self.n + 1, dtype=np.int64)
         if rng is not None:
             rng.shuffle(order)
-        improve(self.d, self.near, order, table, length, self.s, self.b, self.fc, self.dc,
-                weight, self.b - self.reserve, self.reserve_weight, self.fleet, self.max_passes)
+        improve(self.d, self.near, order, table, length, self.s, self.caps(slots), self.fc,
+                self.dc, weight, self.reserve, self.reserve_weight, self.fleet, self.max_passes)
         return [[int(x) for x in table[k, : length[k]]] for k in range(slots) if length[k]]

@@ -315,6 +315,10 @@ register(Method(
              Option("reserve", float, 0.0, "share of each robot's battery the routing keeps "
                     "free for waits where it can: fewer collisions, dearer routes",
                     unit_interval, metavar="R"),
+             Option("stagger", int, 0, "robots per step of departure slack the routing "
+                    "leaves (the k-th longest route ends k // W steps before the battery; "
+                    "0: off): fewer collisions where waits are allowed, dearer routes",
+                    non_negative, metavar="W"),
              Option("candidates", int, 5, "best routings given collision-aware paths at the "
                     "end", positive, metavar="C"))))
 register(Method(

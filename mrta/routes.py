@@ -66,13 +66,15 @@ def greedy_cut(inst: Instance, perm: Sequence[int]) -> Routes:
     return routes
 
 
-def optimal_split(inst: Instance, perm: Sequence[int]) -> Routes:
+def optimal_split(inst: Instance, perm: Sequence[int], stagger: int = 0) -> Routes:
     """The cheapest cut of ``perm`` into consecutive routes within the battery and the fleet
-    (Bellman over the permutation, Prins 2004), by fixed plus distance cost."""
+    (Bellman over the permutation, Prins 2004), by fixed plus distance cost. With ``stagger``
+    = w, route k (from 0, in the order of ``perm``) must also end ``k // w`` steps before the
+    battery (the staircase of :mod:`heuristics.local_search`)."""
     n, fleet = len(perm), min(inst.robots, len(perm))
     order = np.asarray(perm, dtype=np.int64)
     best, back = _split(inst.paths.matrix, order, inst.service_time, inst.battery, fleet,
-                        inst.fixed_cost, inst.distance_cost)
+                        inst.fixed_cost, inst.distance_cost, stagger)
     k = int(np.argmin(best[:, n]))
     if not np.isfinite(best[k, n]):
         return greedy_cut(inst, perm)  # no split fits the fleet: the caller sees the excess
@@ -87,10 +89,11 @@ def optimal_split(inst: Instance, perm: Sequence[int]) -> Routes:
 
 @njit(cache=True)
 def _split(d: np.ndarray, perm: np.ndarray, s: int, b: int, fleet: int, fc: float,
-           dc: float) -> tuple[np.ndarray, np.ndarray]:
+           dc: float, stagger: int) -> tuple[np.ndarray, np.ndarray]:
     """``best[k, j]``: the least cost of serving ``perm[:j]`` with exactly k routes, and the
-    start of the last route (``back``). Compiled: as numpy per route it was 12.7 s of a 20 s
-    hga run at 400 tasks (cProfile)."""
+    start of the last route (``back``); route k's battery is ``b - k // stagger`` (``b``
+    when ``stagger`` is 0). Compiled: as numpy per route it was 12.7 s of a 20 s hga run at
+    400 tasks (cProfile)."""
     n = perm.shape[0]
     best = np.full((fleet + 1, n + 1), np.inf)
     back = np.full((fleet + 1, n + 1), -1, dtype=np.int64)
@@ -103,10 +106,13 @@ def _split(d: np.ndarray, perm: np.ndarray, s: int, b: int, fleet: int, fc: floa
             else:
                 moves += d[perm[j - 1], perm[j]]
             total = moves + d[perm[j], 0]
-            if total + s * (j - i + 1) > b:
+            t = total + s * (j - i + 1)
+            if t > b:
                 break
             cost = fc + dc * total
             for k in range(fleet):
+                if stagger and t > b - k // stagger:
+                    break  # the batteries only fall from here
                 cand = best[k, i] + cost
                 if cand < best[k + 1, j + 1]:
                     best[k + 1, j + 1] = cand

@@ -217,3 +217,44 @@ def test_granular_search_keeps_every_task_and_repairs_to_the_battery(seed, weigh
     if weight == 1e15 and search.excess(start) == 0:
         assert search.excess(out) == 0
         assert routing_cost(inst, out) <= routing_cost(inst, start) + 1e-9
+
+
+def staircase_holds(inst: mrta.Instance, routes: list[list[int]], w: int) -> bool:
+    """The k-th longest route (from 0) ends k // w steps before the battery."""
+    times = sorted((route_time(inst, r) for r in routes if r), reverse=True)
+    return all(t <= inst.battery - k // w for k, t in enumerate(times))
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), w=st.integers(1, 3))
+def test_the_staggered_split_and_search_keep_the_batteries_staircase(seed, w):
+    """With ``stagger`` = w the split gives route k of the order k // w steps less battery,
+    and the hard search keeps a routing within the staircase (sorted, longest first) within
+    it, every task once: robots can then leave the depot w at a time."""
+    inst = generate_instance(tasks=30, robots=12, battery=60, seed=seed % 50,
+                             size=(12, 12), blocked_ratio=0.1)
+    perm = list(np.random.default_rng(seed).permutation(np.arange(1, inst.n_tasks + 1)))
+    plain, split = optimal_split(inst, perm), optimal_split(inst, perm, stagger=w)
+    assert routing_cost(inst, split) >= routing_cost(inst, plain) - 1e-9
+    search = LocalSearch(inst, stagger=w)
+    if len(split) <= inst.robots and all(route_time(inst, r) <= inst.battery - k // w
+                                         for k, r in enumerate(split)):
+        assert search.excess(split) == 0  # the sorted matching is never worse
+        out = search(split, np.random.default_rng(seed))
+        assert sorted(j for r in out for j in r) == list(range(1, inst.n_tasks + 1))
+        assert staircase_holds(inst, out, w) and search.excess(out) == 0
+    assert search.excess(plain, staircase=False) == LocalSearch(inst).excess(plain)
+
+
+def test_hga_with_stagger_plans_within_the_staircase():
+    """An instance whose plan without the option breaks the staircase (a battery of 36)."""
+    inst = generate_instance(tasks=30, robots=12, battery=36, seed=1, size=(12, 12),
+                             blocked_ratio=0.1, allow_wait=True)
+    point = {c: k for k, c in enumerate(inst.tasks, start=1)}
+    holds = []
+    for w in (0, 1):
+        sol = hga.solve(inst, seed=1, stagger=w, generations=5)
+        routes = [[point[c] for c in r.tasks] for r in sol.routes if r.tasks]
+        assert sol.status == mrta.Status.FEASIBLE
+        holds.append(staircase_holds(inst, routes, 1))
+    assert holds == [False, True]
