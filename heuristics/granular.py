@@ -30,7 +30,10 @@ from mrta.compiled import njit
 
 @njit(cache=True)
 def _rebuild(route: np.ndarray, length: np.ndarray, pre: np.ndarray, moves: np.ndarray,
-             where: np.ndarray, pos: np.ndarray, d: np.ndarray, r: int) -> None:
+             where: np.ndarray, pos: np.ndarray, d: np.ndarray, stamp: np.ndarray, clock: int,
+             r: int) -> None:
+    """Route r's prefix moves, total and task positions, after a change at ``clock``."""
+    stamp[r] = clock
     m, prev = 0, 0
     for i in range(length[r]):
         u = route[r, i]
@@ -110,7 +113,8 @@ def _cost(m: int, n: int, price: tuple[int, float, float, float, int, float], ca
 @njit(cache=True)
 def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.ndarray,
             length: np.ndarray, service: int, cap: np.ndarray, fixed: float, unit: float,
-            weight: float, reserve: int, soft_weight: float, fleet: int, max_passes: int) -> int:
+            weight: float, reserve: int, soft_weight: float, fleet: int, max_passes: int,
+            stamp: np.ndarray) -> int:
     """Improve the routing in ``route``/``length`` in place, by the penalised cost (steps
     over route r's battery ``cap[r]`` cost ``weight`` each: a huge weight keeps a feasible
     routing feasible; steps into its last ``reserve`` cost ``soft_weight`` each: the reserve
@@ -120,8 +124,10 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
     moves = np.zeros(n_slots, dtype=np.int64)
     where = np.full(n1, -1, dtype=np.int64)
     pos = np.full(n1, -1, dtype=np.int64)
+    seen = np.zeros(n1, dtype=np.int64)  # when each task's neighbourhood was last tried
     for r in range(n_slots):
-        _rebuild(route, length, pre, moves, where, pos, d, r)
+        _rebuild(route, length, pre, moves, where, pos, d, stamp, stamp[r], r)
+    vacated = 0  # when a route last became empty (a new unused robot)
     used = 0
     for r in range(n_slots):
         used += length[r] > 0
@@ -133,10 +139,13 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
     for _ in range(max_passes):
         improved = False
         for u in order:
+            last, seen[u] = seen[u], taken
             for v in neighbours[u]:
                 if v == u:
                     continue
                 ru, rv, i, j = where[u], where[v], pos[u], pos[v]
+                if stamp[ru] <= last and stamp[rv] <= last:
+                    continue  # tried since either route last changed: nothing new to gain
                 pu, nu = _at(route, length, ru, i - 1), _at(route, length, ru, i + 1)
                 pv, nv = _at(route, length, rv, j - 1), _at(route, length, rv, j + 1)
                 lu, lv = length[ru], length[rv]
@@ -161,10 +170,12 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                         if ru == rv and i < pos[v]:
                             at -= 1
                         _insert(route, length, rv, at, u)
-                        _rebuild(route, length, pre, moves, where, pos, d, ru)
+                        _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, ru)
                         if rv != ru:
-                            _rebuild(route, length, pre, moves, where, pos, d, rv)
-                        used -= length[ru] == 0
+                            _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, rv)
+                        if length[ru] == 0:
+                            used -= 1
+                            vacated = taken + 1
                         taken += 1
                         improved = moved = True
                         break
@@ -181,9 +192,9 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                                 - _cost(moves[rv] + dv, lv, price, cap[rv]))
                     if gain > tol:
                         route[ru, i], route[rv, j] = v, u
-                        _rebuild(route, length, pre, moves, where, pos, d, ru)
+                        _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, ru)
                         if rv != ru:
-                            _rebuild(route, length, pre, moves, where, pos, d, rv)
+                            _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, rv)
                         taken += 1
                         improved = True
                         continue
@@ -200,7 +211,7 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                                 route[ru, lo], route[ru, hi] = route[ru, hi], route[ru, lo]
                                 lo += 1
                                 hi -= 1
-                            _rebuild(route, length, pre, moves, where, pos, d, ru)
+                            _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, ru)
                             taken += 1
                             improved = True
                     continue
@@ -220,16 +231,18 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                     if (cu + cv - _cost(ma, na, price, cap[ru])
                             - _cost(mb, nb, price, cap[rv]) > tol):
                         _exchange(route, length, buf_a, buf_b, ru, rv, i, j, head)
-                        _rebuild(route, length, pre, moves, where, pos, d, ru)
-                        _rebuild(route, length, pre, moves, where, pos, d, rv)
-                        used -= nb == 0
+                        _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, ru)
+                        _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, rv)
+                        if nb == 0:
+                            used -= 1
+                            vacated = taken + 1
                         taken += 1
                         improved = True
                         break
             # -- u alone on an unused robot
             ru, i = where[u], pos[u]
             lu = length[ru]
-            if lu > 1 and used < fleet:
+            if lu > 1 and used < fleet and (stamp[ru] > last or vacated > last):
                 free = -1  # the unused robot with the most battery
                 for r in range(n_slots):
                     if length[r] == 0 and (free < 0 or cap[r] > cap[free]):
@@ -242,8 +255,8 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
                 if free >= 0 and gain > tol:
                     _remove(route, length, ru, i)
                     _insert(route, length, free, 0, u)
-                    _rebuild(route, length, pre, moves, where, pos, d, ru)
-                    _rebuild(route, length, pre, moves, where, pos, d, free)
+                    _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, ru)
+                    _rebuild(route, length, pre, moves, where, pos, d, stamp, taken + 1, free)
                     used += 1
                     taken += 1
                     improved = True

@@ -85,5 +85,6 @@ class LocalSearch:
         if rng is not None:
             rng.shuffle(order)
         improve(self.d, self.near, order, table, length, self.s, self.caps(slots), self.fc,
-                self.dc, weight, self.reserve, self.reserve_weight, self.fleet, self.max_passes)
+                self.dc, weight, self.reserve, self.reserve_weight, self.fleet, self.max_passes,
+                np.ones(slots, dtype=np.int64))
         return [[int(x) for x in table[k, : length[k]]] for k in range(slots) if length[k]]
