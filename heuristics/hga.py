@@ -11,9 +11,16 @@ collision-aware path planning.
 - anytime: the split of the nearest-neighbour tour is the first individual, reported at once;
   with a time limit (60 s by the registry's default) the budget is the stop, or the patience;
 - population management: duplicate routings are replaced by fresh random individuals;
-- paths: the most promising routings get collision-aware paths from the space-time planner
-  (equal-length alternatives, waits where allowed, detours where they pay); the penalty is paid
-  only for the collisions that remain.
+- intensification: the GA has the first quarter of the search time (``GA_SHARE``), or less
+  when its patience ends it; the GA's best routing then goes to the iterated local search of
+  :mod:`heuristics.ils` (remove a cluster of tasks, reinsert, search around, late acceptance)
+  for the rest of it, or until its patience. Measured side by side at 30 s on
+  warehouse-10-20-10-2-1 with 400 tasks (seed 1): the GA alone ended at a routing cost of 14138;
+  the iterated local search alone, from the nearest-neighbour split, at 13552 (20 s);
+- paths: the most promising routings (the local search's first) get collision-aware paths
+  from the space-time planner (equal-length alternatives, waits where allowed, detours where
+  they pay); the penalty is paid only for the collisions that remain, and the cheapest plan
+  by the full objective is returned.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from heuristics.ga import PaperEvaluator, progress_reporter, to_solution, with_overrides
+from heuristics.ils import perturbed
 from heuristics.local_search import LocalSearch
 from heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
@@ -35,6 +43,7 @@ from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
 PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
+GA_SHARE = 0.25  # share of the search time for the GA; the iterated local search has the rest
 # The option ``reserve``: the routing keeps that share of each robot's battery free where it
 # can, at RESERVE_WEIGHT x the distance cost per step taken of it, for the staggered departures
 # and the planner's waits. Off by default, since the objective prices a collision at the
@@ -93,14 +102,20 @@ class HybridEvaluator:
                 over = self.improve.excess(routes)
             if over and not self.improve.excess(split):
                 routes, over = self.improve(split, self.rng), 0  # within the battery throughout
-            fitness, cn = self.paper.score(routes)
-            giant = tuple(j for r in routes for j in r)
-            fitness += self.weight * over + self.improve.reserve_cost(routes)
-            within = over == 0 or not self.improve.excess(routes, staircase=False)
-            hit = Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
-                             feasible=len(routes) <= self.inst.robots and within)
+            hit = self.individual(routes, over)
             self._cache[key] = hit
         return hit
+
+    def individual(self, routes: Routes, over: int | None = None) -> Individual:
+        """Routes scored: routing cost, the penalty of their collisions along shortest legs,
+        the reserve's price and ``over`` steps over the staircase at the current weight."""
+        over = self.improve.excess(routes) if over is None else over
+        fitness, cn = self.paper.score(routes)
+        giant = tuple(j for r in routes for j in r)
+        fitness += self.weight * over + self.improve.reserve_cost(routes)
+        within = over == 0 or not self.improve.excess(routes, staircase=False)
+        return Individual(giant, tuple(tuple(r) for r in routes), fitness, cn,
+                          feasible=len(routes) <= self.inst.robots and within)
 
     def _adapt(self, feasible: bool) -> None:
         """Every 50 searches: raise the weight by 20% when under 15% of them ended within the
@@ -138,17 +153,20 @@ def nearest_tour(inst: Instance) -> list[int]:
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
           params: GAParams | None = None, stop: Stop | None = None, candidates: int = 5,
           patience: int | None = None, reserve: float = 0.0, stagger: int = 0,
-          on_progress: OnProgress | None = None,
+          ils_patience: int | None = None, on_progress: OnProgress | None = None,
           **overrides: Any) -> Solution:
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
 
     The default stop without a time limit: ``params.generations`` generations or 25 without
-    improvement. With ``time_limit`` (the registry's default is 60 s) the budget is the stop:
-    the search goes on until it, or until ``patience`` generations bring no improvement
-    (default :func:`default_patience`: 25, or the number of tasks when larger), and a
-    generation cap only applies when the caller set one (``params`` or a ``generations``
-    override). ``overrides`` change fields of the :class:`GAParams` (the method's options);
-    ``on_progress`` hears of every generation.
+    improvement. With ``time_limit`` (the registry's default is 60 s) the GA has a quarter of
+    the search time (three quarters of the limit; the paths have the rest), or stops sooner
+    when ``patience`` generations bring no improvement (default :func:`default_patience`: 25,
+    or the number of tasks when larger); a generation cap only applies when the caller set
+    one (``params`` or a ``generations`` override). The iterated local search then runs on
+    the GA's best routing until the search time ends, or ``ils_patience`` iterations without
+    a better routing (default :func:`heuristics.ils.default_patience`). ``overrides`` change
+    fields of the :class:`GAParams` (the method's options); ``on_progress`` hears of every
+    generation, then of the local search's better routings (one step each).
     """
     t0 = time.perf_counter()
     capped = params is not None or "generations" in overrides
@@ -161,14 +179,33 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         stop = NoImprovement(patience or default_patience(instance.n_tasks))
         if capped:
             stop = stop | MaxGenerations(params.generations)
-    deadline = None
+    deadline = ga_deadline = None
     if time_limit is not None:  # leave a quarter of the budget for the path planning
         deadline = t0 + 0.75 * time_limit
+        ga_deadline = t0 + GA_SHARE * 0.75 * time_limit
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
     report = progress_reporter(instance, "hga", seed, evaluate.paper.book, on_progress)
-    result = search.run(stop, report, deadline=deadline, starts=[nearest_tour(instance)])
-    pool = sorted({x.routes: x for x in [result.best, *result.population] if x.feasible}.values(),
-                  key=lambda x: x.fitness)[:candidates]
+    result = search.run(stop, report, deadline=ga_deadline, starts=[nearest_tour(instance)])
+    found = [result.best, *result.population]
+    local = None
+    if result.best.feasible:  # the rest of the search time: iterated local search on the best
+        step = [result.generations]
+
+        def better(routes: Routes) -> None:
+            step[0] += 1
+            if report is not None:
+                report(step[0], evaluate.individual(routes))
+
+        routes = perturbed(evaluate.improve, [list(r) for r in result.best.routes], rng,
+                           deadline, ils_patience, better)
+        local = evaluate.individual(routes)
+    # the candidates by fitness, the local search's routing first: its collisions along the
+    # shortest legs, all robots leaving at once, say little of those left after the planner
+    pool = sorted({x.routes: x for x in found if x.feasible}.values(),
+                  key=lambda x: x.fitness)
+    if local is not None and local.feasible:
+        pool = [local, *(x for x in pool if x.routes != local.routes)]
+    pool = pool[:candidates]
     best: tuple[float, Routes, list[list[int]]] | None = None
     book = evaluate.paper.book
     last = 0.0  # seconds the previous candidate's planning took

@@ -68,10 +68,9 @@ class LocalSearch:
         self.stagger = stagger  # robots per step of departure slack (0: every one full)
         self.n = inst.n_tasks
 
-    def __call__(self, routes: Routes, rng: np.random.Generator | None = None,
-                 weight: float = HARD) -> Routes:
-        """The improved routes; ``rng`` shuffles the order in which tasks are tried, and
-        ``weight`` is the cost of a step over the battery (the default: never go over)."""
+    def table(self, routes: Routes) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel's routing: ``route[r, i]`` and ``length[r]``, a slot per robot that
+        may be used, the longest route first under a staircase."""
         routes = [list(r) for r in routes if r]
         if self.stagger:  # the longest route on the fullest battery
             routes.sort(key=lambda r: -(route_moves(self.d, r) + self.s * len(r)))
@@ -81,10 +80,22 @@ class LocalSearch:
         for k, r in enumerate(routes):
             table[k, : len(r)] = r
             length[k] = len(r)
+        return table, length
+
+    @staticmethod
+    def routes(table: np.ndarray, length: np.ndarray) -> Routes:
+        return [[int(x) for x in table[k, : length[k]]] for k in range(len(length)) if length[k]]
+
+    def __call__(self, routes: Routes, rng: np.random.Generator | None = None,
+                 weight: float = HARD) -> Routes:
+        """The improved routes; ``rng`` shuffles the order in which tasks are tried, and
+        ``weight`` is the cost of a step over the battery (the default: never go over)."""
+        table, length = self.table(routes)
+        slots = len(length)
         order = np.arange(1, self.n + 1, dtype=np.int64)
         if rng is not None:
             rng.shuffle(order)
         improve(self.d, self.near, order, table, length, self.s, self.caps(slots), self.fc,
                 self.dc, weight, self.reserve, self.reserve_weight, self.fleet, self.max_passes,
                 np.ones(slots, dtype=np.int64))
-        return [[int(x) for x in table[k, : length[k]]] for k in range(slots) if length[k]]
+        return self.routes(table, length)

@@ -310,8 +310,11 @@ register(Method(
     claims="feasible", budget="or sooner, after its patience",
     options=(*_ga_options(20, 60, "inversion", 0.3, 2, "generations at most: a cap only when "
                           "given; the default applies with no time limit at all (API)"),
-             Option("patience", int, None, "generations without improvement that end a run "
+             Option("patience", int, None, "generations without improvement that end the GA "
                     "with a time limit (default max(25, tasks))", positive, metavar="N"),
+             Option("ils_patience", int, None, "iterations without improvement that end the "
+                    "iterated local search after the GA (default max(5000, 500 x tasks))",
+                    positive, metavar="N"),
              Option("reserve", float, 0.0, "share of each robot's battery the routing keeps "
                     "free for waits where it can: fewer collisions, dearer routes",
                     unit_interval, metavar="R"),

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 import mrta
 from heuristics import ga, hga
 from heuristics.ga import PaperEvaluator
+from heuristics.ils import perturbed
 from heuristics.local_search import LocalSearch
 from heuristics.search import GAParams
 from mrta.collisions import count_collisions, positions
@@ -258,3 +259,34 @@ def test_hga_with_stagger_plans_within_the_staircase():
         assert sol.status == mrta.Status.FEASIBLE
         holds.append(staircase_holds(inst, routes, 1))
     assert holds == [False, True]
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10_000), w=st.sampled_from([0, 2]))
+def test_iterated_local_search_keeps_every_task_within_the_batteries_and_never_worsens(seed, w):
+    """The perturbation and the local search around it: every task once, within the
+    batteries (the staircase's with ``stagger``) and the fleet, never dearer than the start,
+    and the same routing from the same seed."""
+    inst = generate_instance(tasks=40, robots=10, battery=60, seed=seed % 50,
+                             size=(12, 12), blocked_ratio=0.1)
+    search = LocalSearch(inst, stagger=w)
+    perm = list(np.random.default_rng(seed).permutation(np.arange(1, inst.n_tasks + 1)))
+    start = search(optimal_split(inst, perm))
+    if search.excess(start) or len(start) > inst.robots:
+        return
+    out = perturbed(search, start, np.random.default_rng(seed), patience=2000)
+    assert sorted(j for r in out for j in r) == list(range(1, inst.n_tasks + 1))
+    assert len(out) <= inst.robots and search.excess(out) == 0
+    assert routing_cost(inst, out) <= routing_cost(inst, start) + 1e-9
+    assert perturbed(search, start, np.random.default_rng(seed), patience=2000) == out
+
+
+def test_iterated_local_search_improves_a_local_optimum():
+    """From the local search's optimum of the nearest-neighbour split, 60 tasks: the
+    perturbations find a cheaper routing (not a stub that hands the start back)."""
+    inst = generate_instance(tasks=60, robots=12, battery=60, seed=3, size=(14, 14),
+                             blocked_ratio=0.1)
+    search = LocalSearch(inst)
+    start = search(optimal_split(inst, hga.nearest_tour(inst)))
+    out = perturbed(search, start, np.random.default_rng(1), patience=3000)
+    assert routing_cost(inst, out) < routing_cost(inst, start)

@@ -1,0 +1,230 @@
+"""Iterated local search on one routing: remove a cluster of tasks, reinsert them, search
+locally around what changed, and accept by late acceptance; compiled.
+
+The shape is PyVRP's (0.14, ``pyvrp.IteratedLocalSearch`` with its ``DestroyRepair``
+perturbation: a few nearby clients removed and reinserted, then a local search only around
+the perturbed routes); the acceptance is late-acceptance hill climbing (Burke and Bykov 2017:
+a candidate is taken when it is no dearer than the current routing, or than the current
+routing of ``history`` iterations ago). The code is ours, on the kernel of
+:mod:`heuristics.granular`:
+
+- perturbation: a random task and up to ``max_remove - 1`` of its nearest tasks leave their
+  routes; each, in random order, goes back at its cheapest place next to one of its nearest
+  tasks (before or after it), or alone on an unused robot, within the batteries (every task
+  of a routing within the batteries has at least the robot of its own round trip, so a place
+  always exists when one did before the removal: the cheapest over all routes is tried last);
+- local search: :func:`heuristics.granular.improve` with the touched routes marked, so the
+  pass tries only pairs in them (tens of microseconds where a full search takes
+  milliseconds);
+- every routing seen stays within the batteries (the hard weight): the best one is a plan.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from heuristics.granular import _at, _cost, _insert, _rebuild, _remove, improve
+from heuristics.local_search import LocalSearch
+from mrta.compiled import njit
+from mrta.routes import Routes, route_moves
+
+HARD = 1e15  # the weight per step over a battery: a routing never leaves the batteries
+MAX_REMOVE = 12  # tasks a perturbation removes at most
+
+
+@njit(cache=True)
+def _total(route: np.ndarray, length: np.ndarray, moves: np.ndarray,
+           price: tuple[int, float, float, float, int, float], cap: np.ndarray) -> float:
+    c = 0.0
+    for r in range(route.shape[0]):
+        c += _cost(moves[r], length[r], price, cap[r])
+    return c
+
+
+@njit(cache=True)
+def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
+              length: np.ndarray, pre: np.ndarray, moves: np.ndarray, where: np.ndarray,
+              pos: np.ndarray, price: tuple[int, float, float, float, int, float],
+              cap: np.ndarray, fleet: int, stamp: np.ndarray) -> None:
+    """Put u back at its cheapest place: next to a near task, alone, or anywhere."""
+    n_slots = route.shape[0]
+    best, best_r, best_at = np.inf, -1, 0
+    used, free = 0, -1
+    for r in range(n_slots):
+        if length[r]:
+            used += 1
+        elif free < 0 or cap[r] > cap[free]:
+            free = r
+    for v in neighbours[u]:
+        r = where[v]
+        if r < 0:
+            continue  # removed too
+        base = _cost(moves[r], length[r], price, cap[r])
+        j = pos[v]
+        for at in (j, j + 1):  # before v, after v
+            x = _at(route, length, r, at - 1)
+            y = _at(route, length, r, at)
+            delta = d[x, u] + d[u, y] - d[x, y]
+            c = _cost(moves[r] + delta, length[r] + 1, price, cap[r]) - base
+            if c < best:
+                best, best_r, best_at = c, r, at
+    if used < fleet and free >= 0:
+        c = _cost(d[0, u] + d[u, 0], 1, price, cap[free])
+        if c < best:
+            best, best_r, best_at = c, free, 0
+    if best >= price[3]:  # over a battery: look at every place of every route
+        for r in range(n_slots):
+            if length[r] == 0:
+                continue
+            base = _cost(moves[r], length[r], price, cap[r])
+            for at in range(length[r] + 1):
+                x = _at(route, length, r, at - 1)
+                y = _at(route, length, r, at)
+                delta = d[x, u] + d[u, y] - d[x, y]
+                c = _cost(moves[r] + delta, length[r] + 1, price, cap[r]) - base
+                if c < best:
+                    best, best_r, best_at = c, r, at
+    _insert(route, length, best_r, best_at, u)
+    _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, best_r)
+
+
+@njit(cache=True)
+def _copy_marked(src_r: np.ndarray, src_l: np.ndarray, dst_r: np.ndarray, dst_l: np.ndarray,
+                 stamp: np.ndarray) -> None:
+    for r in range(stamp.shape[0]):
+        if stamp[r]:
+            dst_l[r] = src_l[r]
+            dst_r[r, : src_l[r]] = src_r[r, : src_l[r]]
+
+
+@njit(cache=True)
+def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndarray,
+        best_r: np.ndarray, best_l: np.ndarray, history: np.ndarray, start: int,
+        iterations: int, seed: int, service: int, cap: np.ndarray, fixed: float, unit: float,
+        reserve: int, soft_weight: float, fleet: int, max_remove: int) -> tuple[float, int]:
+    """``iterations`` iterations from iteration ``start`` on the current routing (``cur_r``,
+    ``cur_l``), the best one in ``best_r``/``best_l``, the late-acceptance costs in
+    ``history``; all updated in place. Returns the best cost and the iteration it was found
+    in this call (-1: none better)."""
+    np.random.seed(seed)
+    price = (service, fixed, unit, HARD, reserve, soft_weight)
+    n_slots, n1 = cur_r.shape[0], d.shape[0]
+    route, length = cur_r.copy(), cur_l.copy()
+    pre = np.zeros(route.shape, dtype=np.int64)
+    moves = np.zeros(n_slots, dtype=np.int64)
+    where = np.full(n1, -1, dtype=np.int64)
+    pos = np.full(n1, -1, dtype=np.int64)
+    stamp = np.ones(n_slots, dtype=np.int64)
+    for r in range(n_slots):
+        _rebuild(route, length, pre, moves, where, pos, d, stamp, 0, r)
+    current = _total(route, length, moves, price, cap)
+    bm = np.zeros(n_slots, dtype=np.int64)
+    for r in range(n_slots):
+        m, prev = 0, 0
+        for i in range(best_l[r]):
+            m += d[prev, best_r[r, i]]
+            prev = best_r[r, i]
+        bm[r] = m + d[prev, 0] if best_l[r] else 0
+    best = _total(best_r, best_l, bm, price, cap)
+    found = -1
+    order = np.arange(1, n1, dtype=np.int64)
+    removed = np.zeros(max_remove, dtype=np.int64)
+    size = history.shape[0]
+    for it in range(start, start + iterations):
+        # -- perturb: a task and its nearest leave, then each goes back at its cheapest place
+        q = 1 + np.random.randint(max_remove)
+        u = 1 + np.random.randint(n1 - 1)
+        k = 0
+        removed[k] = u
+        k += 1
+        for v in neighbours[u]:
+            if k >= q:
+                break
+            removed[k] = v
+            k += 1
+        for a in range(k):
+            x = removed[a]
+            r = where[x]
+            _remove(route, length, r, pos[x])
+            _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, r)
+            where[x] = -1
+        np.random.shuffle(removed[:k])
+        for a in range(k):
+            _reinsert(removed[a], d, neighbours, route, length, pre, moves, where, pos, price,
+                      cap, fleet, stamp)
+        # -- search around the touched routes, then accept or undo
+        np.random.shuffle(order)
+        improve(d, neighbours, order, route, length, service, cap, fixed, unit, HARD, reserve,
+                soft_weight, fleet, 50, stamp)
+        for r in range(n_slots):
+            if stamp[r]:
+                _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, r)
+        cost = _total(route, length, moves, price, cap)
+        slot = it % size
+        if cost <= current or cost <= history[slot]:
+            _copy_marked(route, length, cur_r, cur_l, stamp)
+            current = cost
+        else:
+            _copy_marked(cur_r, cur_l, route, length, stamp)
+            for r in range(n_slots):
+                if stamp[r]:
+                    _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, r)
+        if current < history[slot]:
+            history[slot] = current
+        if current < best - 1e-9:
+            best, found = current, it
+            best_r[:, :] = cur_r
+            best_l[:] = cur_l
+        stamp[:] = 0
+    return best, found
+
+
+HISTORY = 500  # late acceptance: the current costs remembered
+CHUNK = 256  # iterations per call of the kernel, between looks at the clock
+
+
+def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
+              deadline: float | None = None, patience: int | None = None,
+              on_better: Callable[[Routes], None] | None = None) -> Routes:
+    """The best routing the iterated local search finds from ``routes`` (within the
+    batteries, as they must be), until ``deadline`` (a ``time.perf_counter`` value) or
+    ``patience`` iterations without a better one (default :func:`default_patience`);
+    ``on_better`` hears of each better routing, at most once per chunk of iterations."""
+    cur_r, cur_l = search.table(routes)
+    if search.n < 2 or search.excess(routes):
+        return search.routes(cur_r, cur_l)
+    best_r, best_l = cur_r.copy(), cur_l.copy()
+    caps = search.caps(len(cur_l))
+    cost = float(routing_cost_of(search, cur_r, cur_l, caps))
+    history = np.full(HISTORY, cost)
+    patience = patience or default_patience(search.n)
+    it, last = 0, 0
+    while it - last < patience and (deadline is None or time.perf_counter() < deadline):
+        _, found = ils(search.d, search.near, cur_r, cur_l, best_r, best_l, history, it, CHUNK,
+                       int(rng.integers(2**31)), search.s, caps, search.fc, search.dc,
+                       search.reserve, search.reserve_weight, search.fleet,
+                       min(MAX_REMOVE, search.n))
+        if found >= 0:
+            last = found
+            if on_better is not None:
+                on_better(search.routes(best_r, best_l))
+        it += CHUNK
+    return search.routes(best_r, best_l)
+
+
+def default_patience(n_tasks: int) -> int:
+    """Iterations without a better routing that end the search: 500 per task, 5,000 at least."""
+    return max(5000, 500 * n_tasks)
+
+
+def routing_cost_of(search: LocalSearch, route: np.ndarray, length: np.ndarray,
+                    caps: np.ndarray) -> float:
+    """The kernel's cost of a routing (fixed, distance, reserve and battery terms)."""
+    price = (search.s, search.fc, search.dc, HARD, search.reserve, search.reserve_weight)
+    moves = np.array([route_moves(search.d, route[r, : length[r]].tolist())
+                      for r in range(len(length))],
+                     dtype=np.int64)
+    return float(_total(route, length, moves, price, caps))
