@@ -11,12 +11,15 @@ collision-aware path planning.
 - anytime: the split of the nearest-neighbour tour is the first individual, reported at once;
   with a time limit (60 s by the registry's default) the budget is the stop, or the patience;
 - population management: duplicate routings are replaced by fresh random individuals;
-- intensification: the GA has the first quarter of the search time (``GA_SHARE``), or less
+- intensification: the GA has the first tenth of the search time (``GA_SHARE``), or less
   when its patience ends it; the GA's best routing then goes to the iterated local search of
-  :mod:`heuristics.ils` (remove a cluster of tasks, reinsert, search around, late acceptance)
-  for the rest of it, or until its patience. Measured side by side at 30 s on
-  warehouse-10-20-10-2-1 with 400 tasks (seed 1): the GA alone ended at a routing cost of 14138;
-  the iterated local search alone, from the nearest-neighbour split, at 13552 (20 s);
+  :mod:`heuristics.ils` (remove a cluster of tasks or a route, reinsert, search around,
+  late acceptance) for the rest of it, or until its patience. Measured at 30 s on
+  warehouse-10-20-10-2-1 with 400 tasks (seed 1): the GA alone ended at a routing cost of
+  14138, the iterated local search alone, from the nearest-neighbour split, at 13342-13462
+  (two seeds). On random-32-32-20 with 200 tasks (30 s, two instances), a quarter of the time
+  for the GA left its 9-robot routings (1674, 1666) to the local search; a tenth, 8 robots
+  (1596, 1594; PyVRP at 60 s: 1668, 1664, with 9);
 - paths: the most promising routings (the local search's first) get collision-aware paths
   from the space-time planner (equal-length alternatives, waits where allowed, detours where
   they pay); the penalty is paid only for the collisions that remain, and the cheapest plan
@@ -43,7 +46,7 @@ from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
 PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
-GA_SHARE = 0.25  # share of the search time for the GA; the iterated local search has the rest
+GA_SHARE = 0.1  # share of the search time for the GA; the iterated local search has the rest
 # The option ``reserve``: the routing keeps that share of each robot's battery free where it
 # can, at RESERVE_WEIGHT x the distance cost per step taken of it, for the staggered departures
 # and the planner's waits. Off by default, since the objective prices a collision at the
@@ -158,7 +161,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     """Run the hybrid GA once; ``candidates`` routings get collision-aware paths at the end.
 
     The default stop without a time limit: ``params.generations`` generations or 25 without
-    improvement. With ``time_limit`` (the registry's default is 60 s) the GA has a quarter of
+    improvement. With ``time_limit`` (the registry's default is 60 s) the GA has a tenth of
     the search time (three quarters of the limit; the paths have the rest), or stops sooner
     when ``patience`` generations bring no improvement (default :func:`default_patience`: 25,
     or the number of tasks when larger); a generation cap only applies when the caller set

@@ -4,19 +4,21 @@ locally around what changed, and accept by late acceptance; compiled.
 The shape is PyVRP's (0.14, ``pyvrp.IteratedLocalSearch`` with its ``DestroyRepair``
 perturbation: a few nearby clients removed and reinserted, then a local search only around
 the perturbed routes); the acceptance is late-acceptance hill climbing (Burke and Bykov 2017:
-a candidate is taken when it is no dearer than the current routing, or than the current
-routing of ``history`` iterations ago). The code is ours, on the kernel of
-:mod:`heuristics.granular`:
+a candidate is taken when it is no dearer than the current routing, or than the entry of a
+list of ``HISTORY`` costs that the iteration number points at; an entry falls to the current
+cost when that is lower). The code is ours, on the kernel of :mod:`heuristics.granular`:
 
 - perturbation: a random task and up to ``max_remove - 1`` of its nearest tasks leave their
-  routes; each, in random order, goes back at its cheapest place next to one of its nearest
-  tasks (before or after it), or alone on an unused robot, within the batteries (every task
-  of a routing within the batteries has at least the robot of its own round trip, so a place
-  always exists when one did before the removal: the cheapest over all routes is tried last);
+  routes (or, three times in ten, every task of the shorter of two random routes: the move
+  that frees a robot, which the cluster rarely makes); each, in random order, goes back at its
+  cheapest place, the battery's penalty included: before or after one of its nearest tasks,
+  or alone on an unused robot, or, when all of those are over a battery, anywhere;
 - local search: :func:`heuristics.granular.improve` with the touched routes marked, so the
   pass tries only pairs in them (tens of microseconds where a full search takes
   milliseconds);
-- every routing seen stays within the batteries (the hard weight): the best one is a plan.
+- infeasibility penalised, as in HGS and PyVRP: a step over a battery costs a weight that
+  the driver adapts between chunks of iterations so that 55-75% of the candidates are within
+  the batteries; the best routing kept is always within them.
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ from mrta.compiled import njit
 from mrta.routes import Routes, route_moves
 
 HARD = 1e15  # the weight per step over a battery: a routing never leaves the batteries
-MAX_REMOVE = 12  # tasks a perturbation removes at most
+MAX_REMOVE = 12  # tasks a perturbation removes at most, around one task
+ROUTE_SHARE = 0.3  # perturbations that remove a whole route instead (to free a robot)
 
 
 @njit(cache=True)
@@ -49,9 +52,11 @@ def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
               length: np.ndarray, pre: np.ndarray, moves: np.ndarray, where: np.ndarray,
               pos: np.ndarray, price: tuple[int, float, float, float, int, float],
               cap: np.ndarray, fleet: int, stamp: np.ndarray) -> None:
-    """Put u back at its cheapest place: next to a near task, alone, or anywhere."""
+    """Put u back at its cheapest place (penalised): next to a near task, alone, or, when
+    those are all over a battery, anywhere."""
     n_slots = route.shape[0]
-    best, best_r, best_at = np.inf, -1, 0
+    service = price[0]
+    best, best_r, best_at, over = np.inf, -1, 0, True
     used, free = 0, -1
     for r in range(n_slots):
         if length[r]:
@@ -71,11 +76,13 @@ def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
             c = _cost(moves[r] + delta, length[r] + 1, price, cap[r]) - base
             if c < best:
                 best, best_r, best_at = c, r, at
+                over = moves[r] + delta + service * (length[r] + 1) > cap[r]
     if used < fleet and free >= 0:
         c = _cost(d[0, u] + d[u, 0], 1, price, cap[free])
         if c < best:
             best, best_r, best_at = c, free, 0
-    if best >= price[3]:  # over a battery: look at every place of every route
+            over = d[0, u] + d[u, 0] + service > cap[free]
+    if over:  # over a battery: look at every place of every route
         for r in range(n_slots):
             if length[r] == 0:
                 continue
@@ -104,13 +111,16 @@ def _copy_marked(src_r: np.ndarray, src_l: np.ndarray, dst_r: np.ndarray, dst_l:
 def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndarray,
         best_r: np.ndarray, best_l: np.ndarray, history: np.ndarray, start: int,
         iterations: int, seed: int, service: int, cap: np.ndarray, fixed: float, unit: float,
-        reserve: int, soft_weight: float, fleet: int, max_remove: int) -> tuple[float, int]:
+        reserve: int, soft_weight: float, fleet: int, max_remove: int,
+        route_share: float, weight: float) -> tuple[float, int, int]:
     """``iterations`` iterations from iteration ``start`` on the current routing (``cur_r``,
-    ``cur_l``), the best one in ``best_r``/``best_l``, the late-acceptance costs in
-    ``history``; all updated in place. Returns the best cost and the iteration it was found
-    in this call (-1: none better)."""
+    ``cur_l``), the best one within the batteries in ``best_r``/``best_l``, the
+    late-acceptance costs in ``history``; all updated in place. Steps over a battery cost
+    ``weight`` each in the current routing, the candidates and the history. Returns the best
+    cost, the iteration it was found in this call (-1: none better) and how many candidates
+    were within the batteries."""
     np.random.seed(seed)
-    price = (service, fixed, unit, HARD, reserve, soft_weight)
+    price = (service, fixed, unit, weight, reserve, soft_weight)
     n_slots, n1 = cur_r.shape[0], d.shape[0]
     route, length = cur_r.copy(), cur_l.copy()
     pre = np.zeros(route.shape, dtype=np.int64)
@@ -129,22 +139,29 @@ def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndar
             prev = best_r[r, i]
         bm[r] = m + d[prev, 0] if best_l[r] else 0
     best = _total(best_r, best_l, bm, price, cap)
-    found = -1
+    found, within = -1, 0
     order = np.arange(1, n1, dtype=np.int64)
-    removed = np.zeros(max_remove, dtype=np.int64)
+    removed = np.zeros(n1, dtype=np.int64)
     size = history.shape[0]
     for it in range(start, start + iterations):
         # -- perturb: a task and its nearest leave, then each goes back at its cheapest place
-        q = 1 + np.random.randint(max_remove)
-        u = 1 + np.random.randint(n1 - 1)
         k = 0
-        removed[k] = u
-        k += 1
-        for v in neighbours[u]:
-            if k >= q:
-                break
-            removed[k] = v
+        if np.random.random() < route_share:  # a whole route, the shorter of two random ones
+            ra, rb = np.random.randint(n_slots), np.random.randint(n_slots)
+            r = ra if 0 < length[ra] <= length[rb] or length[rb] == 0 else rb
+            for i in range(length[r]):
+                removed[k] = route[r, i]
+                k += 1
+        if k == 0:  # a task and its nearest
+            q = 1 + np.random.randint(max_remove)
+            u = 1 + np.random.randint(n1 - 1)
+            removed[k] = u
             k += 1
+            for v in neighbours[u]:
+                if k >= q:
+                    break
+                removed[k] = v
+                k += 1
         for a in range(k):
             x = removed[a]
             r = where[x]
@@ -157,12 +174,22 @@ def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndar
                       cap, fleet, stamp)
         # -- search around the touched routes, then accept or undo
         np.random.shuffle(order)
-        improve(d, neighbours, order, route, length, service, cap, fixed, unit, HARD, reserve,
+        improve(d, neighbours, order, route, length, service, cap, fixed, unit, weight, reserve,
                 soft_weight, fleet, 50, stamp)
         for r in range(n_slots):
             if stamp[r]:
                 _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, r)
         cost = _total(route, length, moves, price, cap)
+        feasible = True
+        for r in range(n_slots):
+            if length[r] and moves[r] + service * length[r] > cap[r]:
+                feasible = False
+                break
+        within += feasible
+        if feasible and cost < best - 1e-9:
+            best, found = cost, it
+            best_r[:, :] = route
+            best_l[:] = length
         slot = it % size
         if cost <= current or cost <= history[slot]:
             _copy_marked(route, length, cur_r, cur_l, stamp)
@@ -174,16 +201,13 @@ def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndar
                     _rebuild(route, length, pre, moves, where, pos, d, stamp, 1, r)
         if current < history[slot]:
             history[slot] = current
-        if current < best - 1e-9:
-            best, found = current, it
-            best_r[:, :] = cur_r
-            best_l[:] = cur_l
         stamp[:] = 0
-    return best, found
+    return best, found, within
 
 
 HISTORY = 500  # late acceptance: the current costs remembered
 CHUNK = 256  # iterations per call of the kernel, between looks at the clock
+TARGET = (0.55, 0.75)  # the share of candidates within the batteries that the weight aims at
 
 
 def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
@@ -202,11 +226,16 @@ def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
     history = np.full(HISTORY, cost)
     patience = patience or default_patience(search.n)
     it, last = 0, 0
+    weight = max(search.dc, 1e-3)  # per step over a battery, adapted as the search goes
     while it - last < patience and (deadline is None or time.perf_counter() < deadline):
-        _, found = ils(search.d, search.near, cur_r, cur_l, best_r, best_l, history, it, CHUNK,
-                       int(rng.integers(2**31)), search.s, caps, search.fc, search.dc,
-                       search.reserve, search.reserve_weight, search.fleet,
-                       min(MAX_REMOVE, search.n))
+        _, found, within = ils(search.d, search.near, cur_r, cur_l, best_r, best_l, history, it,
+                               CHUNK, int(rng.integers(2**31)), search.s, caps, search.fc,
+                               search.dc, search.reserve, search.reserve_weight, search.fleet,
+                               min(MAX_REMOVE, search.n), ROUTE_SHARE, weight)
+        if within < TARGET[0] * CHUNK:
+            weight *= 1.2
+        elif within > TARGET[1] * CHUNK:
+            weight = max(weight * 0.85, 1e-3)
         if found >= 0:
             last = found
             if on_better is not None:
