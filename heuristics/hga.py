@@ -169,7 +169,8 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     the GA's best routing until the search time ends, or ``ils_patience`` iterations without
     a better routing (default :func:`heuristics.ils.default_patience`). ``overrides`` change
     fields of the :class:`GAParams` (the method's options); ``on_progress`` hears of every
-    generation, then of the local search's better routings (one step each).
+    generation, then of the local search's better routings (one step each), and the
+    solution's ``history`` has a (best, mean) entry for each of them alike.
     """
     t0 = time.perf_counter()
     capped = params is not None or "generations" in overrides
@@ -194,10 +195,12 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     if result.best.feasible:  # the rest of the search time: iterated local search on the best
         step = [result.generations]
 
-        def better(routes: Routes) -> None:
+        def better(routes: Routes) -> None:  # a step of the history and of the progress
             step[0] += 1
+            x = evaluate.individual(routes)
+            result.history.append((x.fitness, x.fitness))  # one routing: its mean is itself
             if report is not None:
-                report(step[0], evaluate.individual(routes))
+                report(step[0], x)
 
         routes = perturbed(evaluate.improve, [list(r) for r in result.best.routes], rng,
                            deadline, ils_patience, better)

@@ -290,3 +290,18 @@ def test_iterated_local_search_improves_a_local_optimum():
     start = search(optimal_split(inst, hga.nearest_tour(inst)))
     out = perturbed(search, start, np.random.default_rng(1), patience=3000)
     assert routing_cost(inst, out) < routing_cost(inst, start)
+
+
+def test_hga_history_and_progress_carry_the_local_search_steps():
+    """After the GA's generations, each better routing of the iterated local search is one
+    step of the progress and one (best, mean) entry of the history, its mean its best."""
+    inst = generate_instance(tasks=60, robots=12, battery=60, seed=3, size=(14, 14),
+                             blocked_ratio=0.1)
+    steps: list[int] = []
+    sol = hga.solve(inst, seed=2, generations=3, ils_patience=3000,
+                    on_progress=lambda p: steps.append(p.step))
+    gens = sol.stats["generations"]
+    late = [s for s in steps if s > gens]
+    assert late and late == list(range(gens + 1, gens + 1 + len(late)))
+    assert len(sol.history) == gens + 1 + len(late)
+    assert all(m == b for b, m in sol.history[gens + 1:])
