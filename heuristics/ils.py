@@ -48,6 +48,19 @@ def _total(route: np.ndarray, length: np.ndarray, moves: np.ndarray,
 
 
 @njit(cache=True)
+def _insertion(u: int, d: np.ndarray, route: np.ndarray, length: np.ndarray,
+               moves: np.ndarray, price: tuple[int, float, float, float, int, float],
+               cap: np.ndarray, r: int, at: int) -> tuple[float, bool]:
+    """What putting u at position ``at`` of route r adds to the penalised cost, and whether
+    the route is then over its battery."""
+    x = _at(route, length, r, at - 1)
+    y = _at(route, length, r, at)
+    m = moves[r] + d[x, u] + d[u, y] - d[x, y]
+    added = _cost(m, length[r] + 1, price, cap[r]) - _cost(moves[r], length[r], price, cap[r])
+    return added, m + price[0] * (length[r] + 1) > cap[r]
+
+
+@njit(cache=True)
 def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
               length: np.ndarray, pre: np.ndarray, moves: np.ndarray, where: np.ndarray,
               pos: np.ndarray, price: tuple[int, float, float, float, int, float],
@@ -55,7 +68,6 @@ def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
     """Put u back at its cheapest place (penalised): next to a near task, alone, or, when
     those are all over a battery, anywhere."""
     n_slots = route.shape[0]
-    service = price[0]
     best, best_r, best_at, over = np.inf, -1, 0, True
     used, free = 0, -1
     for r in range(n_slots):
@@ -67,31 +79,21 @@ def _reinsert(u: int, d: np.ndarray, neighbours: np.ndarray, route: np.ndarray,
         r = where[v]
         if r < 0:
             continue  # removed too
-        base = _cost(moves[r], length[r], price, cap[r])
-        j = pos[v]
-        for at in (j, j + 1):  # before v, after v
-            x = _at(route, length, r, at - 1)
-            y = _at(route, length, r, at)
-            delta = d[x, u] + d[u, y] - d[x, y]
-            c = _cost(moves[r] + delta, length[r] + 1, price, cap[r]) - base
+        for at in (pos[v], pos[v] + 1):  # before v, after v
+            c, too_long = _insertion(u, d, route, length, moves, price, cap, r, at)
             if c < best:
-                best, best_r, best_at = c, r, at
-                over = moves[r] + delta + service * (length[r] + 1) > cap[r]
+                best, best_r, best_at, over = c, r, at, too_long
     if used < fleet and free >= 0:
         c = _cost(d[0, u] + d[u, 0], 1, price, cap[free])
         if c < best:
             best, best_r, best_at = c, free, 0
-            over = d[0, u] + d[u, 0] + service > cap[free]
+            over = d[0, u] + d[u, 0] + price[0] > cap[free]
     if over:  # over a battery: look at every place of every route
         for r in range(n_slots):
             if length[r] == 0:
                 continue
-            base = _cost(moves[r], length[r], price, cap[r])
             for at in range(length[r] + 1):
-                x = _at(route, length, r, at - 1)
-                y = _at(route, length, r, at)
-                delta = d[x, u] + d[u, y] - d[x, y]
-                c = _cost(moves[r] + delta, length[r] + 1, price, cap[r]) - base
+                c, _ = _insertion(u, d, route, length, moves, price, cap, r, at)
                 if c < best:
                     best, best_r, best_at = c, r, at
     _insert(route, length, best_r, best_at, u)
