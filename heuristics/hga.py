@@ -45,6 +45,7 @@ from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
+SEARCH_END = 0.75  # share of the time limit by which the routing search is done
 PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
 GA_SHARE = 0.1  # share of the search time for the GA; the iterated local search has the rest
 # The option ``reserve``: the routing keeps that share of each robot's battery free where it
@@ -185,8 +186,8 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             stop = stop | MaxGenerations(params.generations)
     deadline = ga_deadline = None
     if time_limit is not None:  # leave a quarter of the budget for the path planning
-        deadline = t0 + 0.75 * time_limit
-        ga_deadline = t0 + GA_SHARE * 0.75 * time_limit
+        deadline = t0 + SEARCH_END * time_limit
+        ga_deadline = t0 + GA_SHARE * SEARCH_END * time_limit
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
     report = progress_reporter(instance, "hga", seed, evaluate.paper.book, on_progress)
     result = search.run(stop, report, deadline=ga_deadline, starts=[nearest_tour(instance)])
