@@ -55,12 +55,13 @@ GA_SHARE = 0.1  # share of the search time for the GA; the iterated local search
 # where 95 remained, for 5% more routing cost (14950 against 14224) and a dearer plan.
 RESERVE_WEIGHT = 2.0
 # The option ``stagger`` = W: the robots' batteries form a staircase (the k-th longest route
-# ends k // W steps before the battery, in the split and the local search), so that robots can
-# leave the depot one after another. Off by default for the same reason: measured on the same
-# instance (40 s, seed 1, 25 robots used without it), W = 8 left 11 collisions of 65 for 3.8%
-# more cost (14771 against 14235), W = 2 one for 12% more, W = 1 none for 33% more (34 robots).
-# Under the paper's prices a collision (0.6) is cheaper than one move (2), so neither a detour
-# nor a shorter route pays for itself; the plan with collisions is the cheaper one.
+# ends k // W steps before the battery, in the split and the local searches), so that robots
+# can leave the depot one after another. Off by default for the same reason: measured on the
+# same instance (40 s, seed 1, 25 robots used without it; the GA alone, before heuristics.ils),
+# W = 8 left 11 collisions of 65 for 3.8% more cost (14771 against 14235), W = 2 one for 12%
+# more, W = 1 none for 33% more (34 robots). Under the paper's prices a collision (0.6) costs
+# less than one move (2), so neither a detour nor a shorter route pays for itself; the plan
+# with collisions is the cheaper one.
 
 
 def hga_params() -> GAParams:
