@@ -14,8 +14,12 @@ cost when that is lower). The code is ours, on the kernel of :mod:`heuristics.gr
   cheapest place, the battery's penalty included: before or after one of its nearest tasks,
   or alone on an unused robot, or, when all of those are over a battery, anywhere;
 - local search: :func:`heuristics.granular.improve` with the touched routes marked, so the
-  pass tries only pairs in them (tens of microseconds where a full search takes
-  milliseconds);
+  pass tries only pairs in them. Measured at 400 tasks (warehouse-10-20-10-2-1, from the
+  nearest-neighbour split): 71 us an iteration when one task is removed and the battery is
+  hard, 217 us with this module's perturbation, 985 us at a weight of 2 per step over a
+  battery (the search then takes many more moves), against about 5 ms for a full search.
+  The iterations, not the kernel's overhead, are the cost: giving the search only the tasks
+  of the touched routes instead of all of them changed 1053 us to 1025;
 - infeasibility penalised, as in HGS and PyVRP: a step over a battery costs a weight that
   the driver adapts between chunks of iterations so that 55-75% of the candidates are within
   the batteries; the best routing kept is always within them.
