@@ -305,7 +305,8 @@ _LOG = Option("log", bool, False, "print HiGHS' log")
 
 register(Method(
     "hga", "heuristics.hga:solve",
-    "hybrid GA: optimal split, local search, collision-aware paths (default)",
+    "hybrid GA: optimal split, local search, then iterated local search, collision-aware paths "
+    "(default)",
     deterministic=False, default_time_limit=60.0, progress=True, progress_unit="gen",
     claims="feasible", budget="or sooner, after its patience",
     options=(*_ga_options(20, 60, "inversion", 0.3, 2, "generations at most: a cap only when "
