@@ -239,7 +239,7 @@ def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
                                search.dc, search.reserve, search.reserve_weight, search.fleet,
                                min(MAX_REMOVE, search.n), ROUTE_SHARE, weight)
         if within < TARGET[0] * CHUNK:
-            weight *= 1.2
+            weight = min(weight * 1.2, HARD)  # never past the hard weight
         elif within > TARGET[1] * CHUNK:
             weight = max(weight * 0.85, 1e-3)
         if found >= 0:
