@@ -122,7 +122,9 @@ def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndar
     """``iterations`` iterations from iteration ``start`` on the current routing (``cur_r``,
     ``cur_l``), the best one within the batteries in ``best_r``/``best_l``, the
     late-acceptance costs in ``history``; all updated in place. Steps over a battery cost
-    ``weight`` each in the current routing, the candidates and the history. Returns the best
+    ``weight`` each in the current routing and the candidates (a history entry keeps the
+    weight of the iteration that wrote it; each falls to the current cost within one pass
+    of the list). Returns the best
     cost, the iteration it was found in this call (-1: none better) and how many candidates
     were within the batteries."""
     np.random.seed(seed)
@@ -220,19 +222,20 @@ def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
               deadline: float | None = None, patience: int | None = None,
               on_better: Callable[[Routes], None] | None = None) -> Routes:
     """The best routing the iterated local search finds from ``routes`` (within the
-    batteries, as they must be), until ``deadline`` (a ``time.perf_counter`` value) or
-    ``patience`` iterations without a better one (default :func:`default_patience`);
-    ``on_better`` hears of each better routing, at most once per chunk of iterations."""
+    battery, as they must be; a start over the staircase of ``stagger`` is searched, and
+    comes back unchanged if no routing within the staircase is found), until ``deadline`` (a
+    ``time.perf_counter`` value) or ``patience`` iterations without a better one (default
+    :func:`default_patience`); ``on_better`` hears of each better routing, at most once per
+    chunk of iterations."""
     cur_r, cur_l = search.table(routes)
-    if search.n < 2 or search.excess(routes):
+    if search.n < 2 or search.excess(routes, staircase=False):
         return search.routes(cur_r, cur_l)
     best_r, best_l = cur_r.copy(), cur_l.copy()
     caps = search.caps(len(cur_l))
-    cost = float(routing_cost_of(search, cur_r, cur_l, caps))
-    history = np.full(HISTORY, cost)
+    weight = max(search.dc, 1e-3)  # per step over a battery, adapted as the search goes
+    history = np.full(HISTORY, routing_cost_of(search, cur_r, cur_l, caps, weight))
     patience = patience or default_patience(search.n)
     it, last = 0, 0
-    weight = max(search.dc, 1e-3)  # per step over a battery, adapted as the search goes
     while it - last < patience and (deadline is None or time.perf_counter() < deadline):
         _, found, within = ils(search.d, search.near, cur_r, cur_l, best_r, best_l, history, it,
                                CHUNK, int(rng.integers(2**31)), search.s, caps, search.fc,
@@ -256,9 +259,10 @@ def default_patience(n_tasks: int) -> int:
 
 
 def routing_cost_of(search: LocalSearch, route: np.ndarray, length: np.ndarray,
-                    caps: np.ndarray) -> float:
-    """The kernel's cost of a routing (fixed, distance, reserve and battery terms)."""
-    price = (search.s, search.fc, search.dc, HARD, search.reserve, search.reserve_weight)
+                    caps: np.ndarray, weight: float) -> float:
+    """The kernel's cost of a routing: fixed, distance, reserve, and ``weight`` per step over
+    a battery."""
+    price = (search.s, search.fc, search.dc, weight, search.reserve, search.reserve_weight)
     moves = np.array([route_moves(search.d, route[r, : length[r]].tolist())
                       for r in range(len(length))],
                      dtype=np.int64)

@@ -43,8 +43,9 @@ class LocalSearch:
         """The reserve's price: ``reserve_weight`` per step a route takes of the reserve."""
         if not (self.reserve and self.reserve_weight):
             return 0.0  # no reserve (the default): nothing to count per evaluation
-        soft = self.caps(len(routes)) - self.reserve
-        return self.reserve_weight * float(np.maximum(0, self._times(routes) - soft).sum())
+        t = self._times(routes)
+        soft = self.caps(len(t)) - self.reserve
+        return self.reserve_weight * float(np.maximum(0, t - soft).sum())
 
     def caps(self, slots: int) -> np.ndarray:
         """The batteries of ``slots`` robots, most first: all the battery, or the staircase."""

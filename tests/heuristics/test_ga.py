@@ -305,3 +305,22 @@ def test_hga_history_and_progress_carry_the_local_search_steps():
     assert late and late == list(range(gens + 1, gens + 1 + len(late)))
     assert len(sol.history) == gens + 1 + len(late)
     assert all(m == b for b, m in sol.history[gens + 1:])
+
+
+def test_iterated_local_search_brings_a_start_over_the_staircase_within_it():
+    """A start within the battery but over the staircase is searched, not handed back: the
+    instance of the hga test above, from its plain local optimum (which breaks the staircase)."""
+    inst = generate_instance(tasks=30, robots=12, battery=36, seed=1, size=(12, 12),
+                             blocked_ratio=0.1, allow_wait=True)
+    start = LocalSearch(inst)(optimal_split(inst, hga.nearest_tour(inst)))
+    search = LocalSearch(inst, stagger=1)
+    assert search.excess(start, staircase=False) == 0 and not staircase_holds(inst, start, 1)
+    out = perturbed(search, start, np.random.default_rng(1), patience=3000)
+    assert sorted(j for r in out for j in r) == list(range(1, inst.n_tasks + 1))
+    assert staircase_holds(inst, out, 1) and len(out) <= inst.robots
+
+
+def test_reserve_cost_ignores_empty_routes(paper):
+    search = LocalSearch(paper, reserve=50, reserve_weight=2.0)
+    routes = [[1, 2, 3], [4, 5]]
+    assert search.reserve_cost([*routes, []]) == search.reserve_cost(routes) > 0
