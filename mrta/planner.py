@@ -89,13 +89,18 @@ class Reservations:
 CORRIDOR = 6  # cells more than this many extra moves off every leg are not searched
 
 
+class OutOfTime(Exception):
+    """A path search passed its deadline before it ended."""
+
+
 def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
-               corridor: int | None = CORRIDOR) -> list[int]:
+               corridor: int | None = CORRIDOR, deadline: float | None = None) -> list[int]:
     """The cheapest path for one robot serving ``tasks`` (cells) in this order, given the others:
     distance cost per move plus penalty per collision with them, within the battery.
 
     The search is exact over the cells within ``corridor`` extra moves of some leg's shortest
-    path (all cells when None). Raises ``ValueError`` when no path fits the battery.
+    path (all cells when None). Raises ``ValueError`` when no path fits the battery, and
+    :class:`OutOfTime` when ``deadline`` (a ``time.perf_counter`` value) passes first.
     """
     cells = _corridor_cells(inst, tasks, corridor)
     local = np.full(inst.grid.size + 1, -1, dtype=np.int64)  # index -1 maps -1 to -1
@@ -117,7 +122,7 @@ def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
         inside = local[np.asarray(inst.tasks, dtype=np.int64)]
         no_pass = inside[inside >= 0]
     path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves,
-                 horizon, no_pass)
+                 horizon, no_pass, deadline)
     return [int(cells[c]) for c in path]
 
 
@@ -131,7 +136,7 @@ def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) 
 
 def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
           moves_of_others: list[list[tuple[int, int]]], horizon: int,
-          no_pass: np.ndarray | None = None) -> list[int]:
+          no_pass: np.ndarray | None = None, deadline: float | None = None) -> list[int]:
     """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``, for
     routes back on the depot by ``horizon`` (at most the battery). ``occ`` and
     ``moves_of_others`` may end before it: nobody is off the depot after their end.
@@ -167,6 +172,8 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         return pen * occ[t] if inst.vertex_conflicts and t < len(occ) else zero
 
     for t in range(horizon):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise OutOfTime
         if m and s > 0:  # a service of task k+1 starting now ends at t + s
             for k, j in enumerate(tasks):
                 if np.isfinite(cost[k, j]) and t + s <= horizon:
@@ -286,8 +293,9 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
     colliding first, while the total cost (moves and collisions) falls.
 
     With ``deadline`` (a ``time.perf_counter`` value), a re-planning starts only while the
-    previous one's duration still fits before it: the paths so far are returned (every path
-    is always complete; collisions left are counted by the validator, not hidden).
+    previous one's duration still fits before it, and one still under way at the deadline
+    is dropped: the paths so far are returned (every path is always complete; collisions
+    left are counted by the validator, not hidden).
     """
     current: list[list[int]] = [list(p) for p in paths] if paths is not None else []
     if paths is None:
@@ -308,7 +316,11 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
                 return current
             started = time.perf_counter()
             rest = current[:k] + current[k + 1 :]
-            trial = plan_route(inst, routes[k], Reservations.of(inst, rest))
+            try:
+                trial = plan_route(inst, routes[k], Reservations.of(inst, rest),
+                                   deadline=deadline)
+            except OutOfTime:
+                return current
             candidate = [*current[:k], trial, *current[k + 1:]]
             c = joint_cost(inst, candidate)
             if c < best - 1e-9:

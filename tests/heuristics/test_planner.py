@@ -73,3 +73,28 @@ def test_a_battery_of_a_billion_plans_the_same_paths_without_battery_sized_array
     assert Reservations.of(huge, [[inst.depot, 4, inst.depot]]).horizon == 5
     assert joint_cost(huge, plan_all(huge, routes)) == pytest.approx(
         joint_cost(inst, plan_all(inst, routes)))
+
+
+def test_a_path_search_past_its_deadline_stops_and_the_paths_so_far_stand(paper, monkeypatch):
+    """plan_route raises OutOfTime once its deadline has passed; plan_all, whose re-planning
+    of a robot runs out of time, returns the paths it had, every one complete."""
+    import time
+
+    from mrta import planner
+    from mrta.routes import PathBook, greedy_cut
+
+    with pytest.raises(planner.OutOfTime):
+        plan_route(paper, list(paper.tasks[:3]), Reservations.of(paper, []),
+                   deadline=time.perf_counter() - 1)
+    cut = greedy_cut(paper, list(range(1, paper.n_tasks + 1)))
+    routes = [[paper.tasks[j - 1] for j in r] for r in cut]
+    start = [PathBook(paper).path(r) for r in cut]
+    seen: list[float | None] = []
+
+    def late(*args: object, deadline: float | None = None, **kwargs: object) -> list[int]:
+        seen.append(deadline)
+        raise planner.OutOfTime
+
+    monkeypatch.setattr(planner, "plan_route", late)
+    assert planner.plan_all(paper, routes, start, deadline=time.perf_counter() + 60) == start
+    assert len(seen) == 1 and seen[0] is not None
