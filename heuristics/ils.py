@@ -33,11 +33,10 @@ from collections.abc import Callable
 import numpy as np
 
 from heuristics.granular import _at, _cost, _insert, _rebuild, _remove, improve
-from heuristics.local_search import LocalSearch
+from heuristics.local_search import HARD, LocalSearch
 from mrta.compiled import njit
 from mrta.routes import Routes, route_moves
 
-HARD = 1e15  # the weight per step over a battery: a routing never leaves the batteries
 MAX_REMOVE = 12  # tasks a perturbation removes at most, around one task
 ROUTE_SHARE = 0.3  # perturbations that remove a whole route instead (to free a robot)
 

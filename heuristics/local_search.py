@@ -53,9 +53,13 @@ class LocalSearch:
             return np.full(slots, self.b, dtype=np.int64)
         return self.b - np.arange(slots, dtype=np.int64) // self.stagger
 
+    def _time(self, route: list[int]) -> int:
+        """A route's time: moves plus service."""
+        return route_moves(self.d, route) + self.s * len(route)
+
     def _times(self, routes: Routes) -> np.ndarray:
-        """Route times (moves plus service), longest first."""
-        t = [route_moves(self.d, r) + self.s * len(r) for r in routes if r]
+        """Route times, longest first."""
+        t = [self._time(r) for r in routes if r]
         return np.sort(np.asarray(t, dtype=np.int64))[::-1]
 
     def __init__(self, inst: Instance, max_passes: int = 50, neighbours: int = NEIGHBOURS,
@@ -74,7 +78,7 @@ class LocalSearch:
         may be used, the longest route first under a staircase."""
         routes = [list(r) for r in routes if r]
         if self.stagger:  # the longest route on the fullest battery
-            routes.sort(key=lambda r: -(route_moves(self.d, r) + self.s * len(r)))
+            routes.sort(key=self._time, reverse=True)
         slots = max(len(routes), min(self.fleet, self.n))
         table = np.zeros((slots, self.n + 1), dtype=np.int64)
         length = np.zeros(slots, dtype=np.int64)
