@@ -1,7 +1,7 @@
 """The exact decomposition on generated instances of the benchmark maps.
 
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
-        [--parts small,large,bounds]
+        [--parts small,large,bounds] [--parts scale]
 
 small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 with 8 to 16
 tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks) within
@@ -12,15 +12,22 @@ ratio to the best known cost (the cheaper of exact's plan and PyVRP's in 30 s, b
 validated). Columns: status, proof, cost, bound, gap, robots, collisions, iterations
 (partitions up to 16 tasks, column-generation iterations beyond), nodes, seconds; then the
 largest task count proven optimal on each map and the bounds' ratios.
+
+scale (not in the default parts; about 10 minutes): every instance of the scale benchmark's
+table (reports/scale/scale.csv, written by benchmarks/scale.py) rebuilt, its bound_only bound
+in 30 s checked against the routing part of every hga and PyVRP plan the table holds for it
+(a routing cost is at least the routing optimum, which is at least the bound); a bound above
+any of them stops the run with an error.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 import time
 
-from _common import print_table, shared_map
+from _common import ROOT, print_table, shared_map
 
 import exact
 import mrta
@@ -70,6 +77,37 @@ def peer_cost(name: str, n: int, battery: int, seed: int) -> float | None:
     return float(sol.objective or 0)
 
 
+SCALE_LIMIT = 30.0
+
+
+def scale_check() -> None:
+    """The bound against every plan of the scale benchmark's table (see the docstring)."""
+    from scale import instance
+
+    plans: dict[tuple[str, int, int], list[tuple[float, str]]] = {}
+    with open(ROOT / "reports" / "scale" / "scale.csv") as f:
+        for row in csv.DictReader(f):
+            if row["routing"]:
+                key = (row["map"], int(row["tasks"]), int(row["instance_seed"]))
+                plans.setdefault(key, []).append(
+                    (float(row["routing"]), f"{row['method']} {row['budget']} s"))
+    rows = []
+    for (name, n, seed), found in sorted(plans.items()):
+        inst = instance(name, n, seed)
+        sol = exact.solve(inst, time_limit=SCALE_LIMIT, bound_only=True)
+        least, who = min(found)
+        print(f"  {name} {n} tasks seed {seed}: bound {sol.bound}, least routing {least} "
+              f"({who})", file=sys.stderr, flush=True)
+        if sol.bound is None or sol.bound > least + 1e-6:
+            raise SystemExit(f"{inst.name}: bound {sol.bound} above {who}'s routing {least}")
+        rows.append([name, n, seed, sol.bound, least, who, len(found),
+                     f"{sol.bound / least:.4f}"])
+    print_table(["map", "tasks", "seed", "bound", "least routing", "by", "plans",
+                 "bound / least"], rows)
+    print(f"{sum(r[6] for r in rows)} plans on {len(rows)} instances: no bound above a plan's "
+          "routing cost")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--tasks", default="8,10,12,14,16")
@@ -78,6 +116,8 @@ def main() -> None:
     ap.add_argument("--parts", default="small,large,bounds")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
+    if "scale" in parts:
+        scale_check()
     rows, largest, ratios = [], {}, []
     cases = []
     if "small" in parts:

@@ -20,7 +20,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,7 @@ MAX_LABELS = 3_000_000  # per exact pricing
 # of 252), and at 100 tasks 8 cuts slowed the root so much that bound_only proved 910, not 950
 MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 0, 8, 2, 0
 SEPARATE_MAX_TASKS = 150  # triplet enumeration
+STRONG = 8  # edges whose children are looked at before branching
 
 
 @dataclass(order=True)
@@ -54,6 +55,7 @@ class NodeResult:
     value: float = math.inf  # the LP's value
     x: np.ndarray | None = None
     timed_out: bool = False
+    eliminated: frozenset[Edge] = frozenset()  # edges no cheaper solution of the node uses
 
 
 @dataclass
@@ -186,9 +188,29 @@ class RoutingTree:
                         m.scale_artificials(10.0)  # the LP leans on them: dearer, again
                         escalations += 1
                         continue
-                    return NodeResult(bound, pruned, complete, z, x)
+                    gone: frozenset[Edge] = frozenset()
+                    if complete and not pruned:
+                        gone = self.eliminate(z, carc, allowed, comp, start, least, cap)
+                    return NodeResult(bound, pruned, complete, z, x, eliminated=gone)
             else:
                 self.stats["pricing_s"] += time.perf_counter() - t0
+
+    def eliminate(self, z: float, carc: np.ndarray, allowed: np.ndarray,
+                  comp: np.ndarray | None, start: float, least: float, cap: int
+                  ) -> frozenset[Edge]:
+        """Reduced-cost arc elimination: the edges that no solution of the node cheaper than
+        the incumbent can use. A solution of the node with K <= cap routes costs at least z
+        plus its routes' reduced costs (LP duality), so one route through the edge (at least
+        the edge's bound) and K - 1 others (at least ``least``, the exact pricing's least)."""
+        lb = self.pricer.edge_bounds(carc, allowed, comp, start)
+        if lb is None or not math.isfinite(self.ub):
+            return frozenset()
+        value = z + lb + max(cap - 1, 0) * min(least, -TOL)
+        if self.grain:
+            value = self.grain * np.ceil(value / self.grain - 1e-9)
+        hit = np.triu(allowed & (value >= self.ub - TOL * max(1.0, self.ub)), 1)
+        a, b = np.nonzero(hit)
+        return frozenset(zip(a.tolist(), b.tolist(), strict=True))
 
     # -- the tree -------------------------------------------------------------------------
 
@@ -215,6 +237,9 @@ class RoutingTree:
                 on_bound(min(node.bound, unresolved))
             self.stats["nodes"] += 1
             res = self.solve_node(node, deadline)
+            if res.eliminated:
+                node.rows = replace(node.rows, eliminated=node.rows.eliminated | res.eliminated)
+                self.stats["eliminated"] = self.stats.get("eliminated", 0) + len(res.eliminated)
             if not fleet_only and (self.stats["nodes"] in (1, 10)
                                    or self.stats["nodes"] % 100 == 0):
                 self.dive(leaf, deadline)
@@ -256,7 +281,7 @@ class RoutingTree:
                 for fl in ((lo, min(hi, f)), (max(lo, f + 1), hi)):
                     if fl[0] <= fl[1]:
                         heapq.heappush(heap, Node(child_bound, next(seq),
-                                                  NodeRows(fl, dict(node.rows.edges)),
+                                                  replace(node.rows, fleet=fl),
                                                   node.depth + 1))
                 continue
             if fleet_only:
@@ -265,7 +290,7 @@ class RoutingTree:
             flows = self.master.flows(res.x)
             frac = {e: v for e, v in flows.items() if abs(v - round(v)) > 1e-6}
             if frac:
-                e = max(frac, key=lambda k: (min(frac[k] % 1, 1 - frac[k] % 1), -k[0], k[1]))
+                e = self.choose_edge(node.rows, frac, res.value, deadline)
                 v = frac[e]
                 for lo_e, hi_e in ((-math.inf, math.floor(v)), (math.ceil(v), math.inf)):
                     child = _with_edge(node.rows, e, lo_e, hi_e)
@@ -295,17 +320,41 @@ class RoutingTree:
                     edges[e] = edges.get(e, 0) + k
             fixed = dict(node.rows.edges)
             for e, k in sorted(edges.items()):
-                below = _with_edge(NodeRows(node.rows.fleet, fixed), e, -math.inf, k - 1)
+                below = _with_edge(replace(node.rows, edges=fixed), e, -math.inf, k - 1)
                 if below is not None:
                     heapq.heappush(heap, Node(value, next(seq), below, node.depth + 1))
-                at = _with_edge(NodeRows(node.rows.fleet, fixed), e, k, math.inf)
+                at = _with_edge(replace(node.rows, edges=fixed), e, k, math.inf)
                 if at is None:
                     break
                 fixed = at.edges
         left = min([unresolved, *(nd.bound for nd in heap)])
+        self.stats["open_nodes"] = len(heap)
+        self.stats["columns"] = len(self.master.routes)
         finished = not heap and self.round_up(unresolved) >= self.ub - TOL * max(1.0, self.ub)
         # routing values lie on the lattice; the incumbent (with penalties) need not
         return min(self.round_up(left), self.ub), finished, message
+
+    def choose_edge(self, rows: NodeRows, frac: dict[Edge, float], value: float,
+                    deadline: float | None) -> Edge:
+        """The edge to branch on: of the STRONG most fractional, the one whose two children's
+        LPs over the present columns rise most (the product of the rises, Achterberg's
+        rule), each child at most to the incumbent; the most fractional without time."""
+        ranked = sorted(frac, key=lambda k: (-min(frac[k] % 1, 1 - frac[k] % 1), k))
+        left = math.inf if deadline is None else deadline - time.perf_counter()
+        if STRONG <= 1 or len(ranked) == 1 or left < 1.0:
+            return ranked[0]
+        t0 = time.perf_counter()
+        best, best_score = ranked[0], -math.inf
+        for e in ranked[:STRONG]:
+            v = frac[e]
+            kids = [_with_edge(rows, e, -math.inf, math.floor(v)),
+                    _with_edge(rows, e, math.ceil(v), math.inf)]
+            zs = self.master.probe(rows, kids, min(1.0, 0.02 * left))
+            rise = [max(min(z, self.ub) - value, 1e-6) for z in zs]
+            if rise[0] * rise[1] > best_score:
+                best, best_score = e, rise[0] * rise[1]
+        self.stats["strong_s"] = self.stats.get("strong_s", 0.0) + time.perf_counter() - t0
+        return best
 
     def cg_dive(self, rows: NodeRows, leaf: Callable[[Leaf], float],
                 deadline: float | None) -> None:
@@ -395,7 +444,7 @@ def _with_edge(rows: NodeRows, e: Edge, lo: float, hi: float) -> NodeRows | None
     edges = dict(rows.edges)
     edges[e] = (int(new_lo) if math.isfinite(new_lo) else -BIG,
                 int(new_hi) if math.isfinite(new_hi) else BIG)
-    return NodeRows(rows.fleet, edges)
+    return replace(rows, edges=edges)
 
 
 def _routes_from(master: RouteMaster, x: np.ndarray,

@@ -46,9 +46,12 @@ class NodeRows:
 
     fleet: tuple[int, int]
     edges: dict[Edge, tuple[int, int]] = field(default_factory=dict)
+    # edges no solution of the node cheaper than the incumbent uses (reduced-cost arc
+    # elimination): out of the pricing graph and their columns at zero, without a row
+    eliminated: frozenset[Edge] = frozenset()
 
     def forbidden(self) -> list[Edge]:
-        return [e for e, (_, hi) in self.edges.items() if hi <= 0]
+        return sorted({e for e, (_, hi) in self.edges.items() if hi <= 0} | self.eliminated)
 
 
 class RouteMaster:
@@ -95,6 +98,7 @@ class RouteMaster:
         self.n_rows = n + 1
         self.cuts: list[tuple[int, int, int]] = []  # subset-row cuts on task triplets
         self.cut_rows: list[int] = []
+        self.switched = False  # a node's bounds were set: the next solve is dual simplex
 
     def _artificial(self, row: int) -> None:
         self.h.addCol(self.big, 0.0, self.inf, 1, np.array([row], dtype=np.int32), np.ones(1))
@@ -146,6 +150,7 @@ class RouteMaster:
             self.keys[key] = col
             self.routes.append(key)
             self.cost.append(self.route_cost(key))
+
             self.edges_of.append(edges)
             for e, k in edges.items():
                 self.with_edge.setdefault(e, []).append((col, k))
@@ -232,6 +237,33 @@ class RouteMaster:
             idx = np.array(self.route_cols, dtype=np.int32)
             ub = ub[idx]
             self.h.changeColsBounds(m, idx, np.zeros(m), ub)
+        self.switched = True
+
+    def probe(self, parent: NodeRows, children: Sequence[NodeRows | None],
+              time_limit: float) -> list[float]:
+        """Strong branching's look ahead: the value of the LP over the columns present (no
+        pricing: an estimate at or above each child's LP value, inf if infeasible or not
+        solved in time) for each child of ``parent``; the parent's bounds and basis are
+        restored afterwards."""
+        import time
+
+        for child in children:
+            for e in () if child is None else child.edges:
+                self._row_for(e)
+        basis = self.h.getBasis()
+        values = []
+        end = time.perf_counter() + time_limit
+        for child in children:
+            left = end - time.perf_counter()
+            if child is None or left <= 0:
+                values.append(self.inf)
+                continue
+            self.set_node(child)
+            ok = self.solve(left)
+            values.append(float(self.h.getInfo().objective_function_value) if ok else self.inf)
+        self.set_node(parent)
+        self.h.setBasis(basis)
+        return values
 
     def solve(self, time_limit: float | None) -> bool:
         """Solve the LP; True if HiGHS says optimal."""
@@ -240,6 +272,8 @@ class RouteMaster:
         # HiGHS compares its limit with the run time summed over every run of this object
         self.h.setOptionValue("time_limit", float("inf") if time_limit is None
                               else self.h.getRunTime() + max(time_limit, 0.01))
+        self.h.setOptionValue("simplex_strategy", 1 if self.switched else 4)
+        self.switched = False
         self.h.run()
         return bool(self.h.getModelStatus() == highspy.HighsModelStatus.kOptimal)
 

@@ -21,7 +21,9 @@ from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
 TOL = 1e-6
-INCUMBENT_SHARE = 0.15  # of the time limit, for hga's plan
+INCUMBENT_SHARE = 0.15  # of the time limit, for hga's plan,
+INCUMBENT_PER_TASK = 0.1  # but at most this many seconds a task: at 40 tasks on
+# random-32-32-20 hga's plan after 2 s is its plan after 18 s (626), which the tree needs
 
 
 def ng_size(n_tasks: int) -> int:
@@ -38,7 +40,8 @@ def solve_priced(inst: Instance, t0: float, time_limit: float | None,
     from heuristics import hga
 
     deadline = None if time_limit is None else t0 + time_limit
-    budget = None if time_limit is None else INCUMBENT_SHARE * time_limit
+    budget = None if time_limit is None else min(INCUMBENT_SHARE * time_limit,
+                                                 max(1.0, INCUMBENT_PER_TASK * inst.n_tasks))
     best: Solution | None = hga.solve(inst, seed=1, time_limit=budget)
     if best is not None and not best.status.has_solution:
         best = None

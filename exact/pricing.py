@@ -84,6 +84,40 @@ def q_route_bound(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, comp:
 
 
 @njit(cache=True)
+def arc_bounds(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray,
+               start_cost: float, battery: int, prize: np.ndarray, service: int) -> np.ndarray:
+    """``lb[i, j]``: a lower bound on the reduced cost of every route that takes the arc
+    i -> j (inf where none fits the battery); the arc-elimination test of Irnich, Desaulniers,
+    Desrosiers and Hadjar (2010) with the completion table as both halves.
+
+    A way from the depot to task i (served) read backwards is a way from i home: same moves,
+    the services of the tasks between, so its time is the forward time less i's service, and
+    its cost the forward cost less the start and plus i's dual (entered going out, not coming
+    back). So ``start - prize[i] + comp[i, t - service]`` bounds every way to i within t steps,
+    and a route through i -> j splits at that arc into such a way and a completion from j.
+    """
+    n1 = tarc.shape[0]
+    lb = np.full((n1, n1), INF)
+    for j in range(1, n1):
+        if allowed[0, j] and tarc[0, j] <= battery:
+            lb[0, j] = start_cost + carc[0, j] + comp[j, battery - tarc[0, j]]
+    for i in range(1, n1):
+        for j in range(n1):
+            if j == i or not allowed[i, j]:
+                continue
+            room = battery - tarc[i, j]  # steps left for the way to i and j's completion
+            best = INF
+            for t in range(service, room + 1):
+                back = comp[j, room - t] if j > 0 else 0.0
+                v = comp[i, t - service] + back
+                if v < best:
+                    best = v
+            if best < INF:
+                lb[i, j] = start_cost - prize[i] + carc[i, j] + best
+    return lb
+
+
+@njit(cache=True)
 def _grow(a: np.ndarray, size: int) -> np.ndarray:
     b = np.empty(size, dtype=a.dtype)
     b[: a.shape[0]] = a
@@ -444,6 +478,16 @@ class Pricer:
         if comp is None:
             return -INF
         return float(q_route_bound(self.tarc, carc, allowed, comp, start_cost, self.battery))
+
+    def edge_bounds(self, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray | None,
+                    start_cost: float) -> np.ndarray | None:
+        """``lb[a, b]``: a lower bound on the reduced cost of every route that uses the
+        undirected edge {a, b} (either way); None without a completion table."""
+        if comp is None:
+            return None
+        lb = arc_bounds(self.tarc, carc, allowed, comp, float(start_cost), self.battery,
+                        self.prize, self.service)
+        return np.minimum(lb, lb.T)
 
     def price(self, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray | None,
               start_cost: float, *, relaxed: bool, max_labels: int = 2_000_000,

@@ -16,7 +16,7 @@ from conftest import INSTANCES
 import mrta
 from exact.branching import Leaf, Node, RoutingTree
 from exact.cbs import settle
-from exact.columns import NodeRows
+from exact.columns import NodeRows, route_edges
 from exact.priced import solve_priced
 from mrta.generate import generate_instance
 from mrta.grid import UNREACHABLE
@@ -72,6 +72,80 @@ def test_labelling_with_full_ng_sets_finds_the_cheapest_elementary_route():
                 assert least == pytest.approx(brute)
             else:
                 assert least <= brute + 1e-9
+
+
+def test_edge_bounds_are_below_every_route_through_the_edge():
+    """Arc elimination's bound on a route through an edge, against every elementary route
+    with random task and edge duals: never above the route's reduced cost."""
+    inst = generate_instance(size=(8, 8), tasks=6, robots=6, battery=26, seed=5)
+    tree = tree_of(inst, ng=6)
+    pr = tree.pricer
+    rng = np.random.default_rng(1)
+    n1 = inst.n_tasks + 1
+    tight = 0
+    for _ in range(4):
+        edge_duals = np.triu(rng.uniform(-6, 6, (n1, n1)), 1)
+        carc = pr.arc_costs(rng.uniform(0, 30, inst.n_tasks), edge_duals)
+        allowed = pr.exists.copy()
+        start = inst.fixed_cost - rng.uniform(0, 20)
+        lb = pr.edge_bounds(carc, allowed, pr.completion(carc, allowed), start)
+        assert lb is not None
+        least = {}
+        for k in range(1, inst.n_tasks + 1):
+            for route in itertools.permutations(range(1, n1), k):
+                stops = [0, *route, 0]
+                if sum(int(pr.tarc[a, b]) for a, b in itertools.pairwise(stops)) > \
+                        inst.battery:
+                    continue
+                rc = start + sum(carc[a, b] for a, b in itertools.pairwise(stops))
+                for e in route_edges(route):
+                    assert lb[e] <= rc + 1e-9
+                    least[e] = min(least.get(e, math.inf), rc)
+        tight += sum(lb[e] == pytest.approx(v) for e, v in least.items())
+    assert tight  # the bound is not vacuous: some edges' bounds are their cheapest route
+
+
+def test_arc_elimination_keeps_the_optimum_and_removes_edges():
+    """With an incumbent just above the routing optimum, the nodes remove edges from the
+    pricing graph, and the tree still finds and proves the optimum."""
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=10, robots=10,
+                             battery=36, seed=2)
+    optimum = routing_optimum(inst).cost
+    tree = tree_of(inst, incumbent=optimum + 0.5)
+    values = []
+
+    def leaf(lf: Leaf) -> float:
+        values.append(lf.value)
+        tree.improve(lf.value)
+        return lf.value
+
+    bound, finished, _ = tree.run(leaf, None)
+    assert tree.stats.get("eliminated", 0) > 0
+    assert finished and min(values) == pytest.approx(optimum)
+    assert bound == pytest.approx(optimum)
+
+
+def test_strong_branching_probes_leave_the_master_as_they_found_it():
+    """The look-ahead's child values are at or above the children's LP values after
+    pricing, and the parent's LP is the same after the probes."""
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=11, robots=11,
+                             battery=40, seed=1)
+    tree = tree_of(inst)
+    rows = NodeRows((tree.robots_lower, tree.robots))
+    res = tree.solve_node(Node(-math.inf, 0, rows), None)
+    assert res.converged and res.x is not None
+    flows = tree.master.flows(res.x)
+    frac = [e for e, v in flows.items() if abs(v - round(v)) > 1e-6]
+    assert frac
+    e = frac[0]
+    kids = [NodeRows(rows.fleet, {e: (-(1 << 30), math.floor(flows[e]))}),
+            NodeRows(rows.fleet, {e: (math.ceil(flows[e]), 1 << 30)})]
+    probed = tree.master.probe(rows, kids, 10.0)
+    assert tree.master.solve(None)
+    assert tree.master.values()[0] == pytest.approx(res.value)
+    for kid, value in zip(kids, probed, strict=True):
+        priced = tree.solve_node(Node(-math.inf, 0, kid), None)
+        assert priced.converged and priced.value <= value + 1e-6
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
