@@ -13,7 +13,7 @@ validated). Columns: status, proof, cost, bound, gap, robots, collisions, iterat
 (partitions up to 16 tasks, column-generation iterations beyond), nodes, seconds; then the
 largest task count proven optimal on each map and the bounds' ratios.
 
-scale (not in the default parts; about 10 minutes): every instance of the scale benchmark's
+scale (not in the default parts; 13 minutes measured): every instance of the scale benchmark's
 table (reports/scale/scale.csv, written by benchmarks/scale.py) rebuilt, its bound_only bound
 in 30 s checked against the routing part of every hga and PyVRP plan the table holds for it
 (a routing cost is at least the routing optimum, which is at least the bound); a bound above
@@ -138,8 +138,9 @@ def main() -> None:
                        if c is not None)
             if sol.bound is not None:
                 ratios.append((n, sol.bound / best, best))
-    print_table(["map", "tasks", "limit", "status", "proof", "cost", "bound", "gap", "robots",
-                 "collisions", "iterations", "nodes", "seconds"], rows)
+    if rows:
+        print_table(["map", "tasks", "limit", "status", "proof", "cost", "bound", "gap",
+                     "robots", "collisions", "iterations", "nodes", "seconds"], rows)
     for name in sorted(largest):
         print(f"{name}: largest task count proven optimal within its limit: {largest[name]}")
     for n, ratio, best in ratios:
