@@ -32,6 +32,20 @@ def tree_of(inst: mrta.Instance, incumbent: float = math.inf, ng: int = 8) -> Ro
                        incumbent=incumbent, ng_size=ng)
 
 
+def run_routing(tree: RoutingTree) -> tuple[float, bool, list[float]]:
+    """The tree run to its end with every leaf at its routing value (no collisions):
+    (bound, finished, the leaves' values)."""
+    values: list[float] = []
+
+    def leaf(lf: Leaf) -> float:
+        values.append(lf.value)
+        tree.improve(lf.value)
+        return lf.value
+
+    bound, finished, _ = tree.run(leaf, None)
+    return bound, finished, values
+
+
 def optima() -> dict[str, float]:
     with open(INSTANCES / "optima.csv") as f:
         return {row["instance"]: float(row["optimum"]) for row in csv.DictReader(f)}
@@ -112,14 +126,7 @@ def test_arc_elimination_keeps_the_optimum_and_removes_edges():
                              battery=36, seed=2)
     optimum = routing_optimum(inst).cost
     tree = tree_of(inst, incumbent=optimum + 0.5)
-    values = []
-
-    def leaf(lf: Leaf) -> float:
-        values.append(lf.value)
-        tree.improve(lf.value)
-        return lf.value
-
-    bound, finished, _ = tree.run(leaf, None)
+    bound, finished, values = run_routing(tree)
     assert tree.stats.get("eliminated", 0) > 0
     assert finished and min(values) == pytest.approx(optimum)
     assert bound == pytest.approx(optimum)
@@ -174,15 +181,7 @@ def test_every_column_generation_bound_is_below_the_routing_optimum(seed, monkey
 def test_branch_and_price_finds_the_routing_optimum(seed):
     inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=10, robots=10,
                              battery=36, seed=seed)
-    tree = tree_of(inst)
-    values = []
-
-    def leaf(lf: Leaf) -> float:
-        values.append(lf.value)
-        tree.improve(lf.value)
-        return lf.value
-
-    bound, finished, _ = tree.run(leaf, None)
+    bound, finished, values = run_routing(tree_of(inst))
     optimum = routing_optimum(inst).cost
     assert finished and min(values) == pytest.approx(optimum) and bound == pytest.approx(optimum)
 
