@@ -205,10 +205,13 @@ class RoutingTree:
         lb = self.pricer.edge_bounds(carc, allowed, comp, start)
         if lb is None or not math.isfinite(self.ub):
             return frozenset()
-        value = z + lb + max(cap - 1, 0) * min(least, -TOL)
+        # less a margin for the LP's tolerances, as the pruning test has cap * TOL
+        value = z + lb + cap * min(least, -TOL)
         if self.grain:
             value = self.grain * np.ceil(value / self.grain - 1e-9)
-        hit = np.triu(allowed & (value >= self.ub - TOL * max(1.0, self.ub)), 1)
+        # edges that no route within the battery can use (lb inf) are not counted
+        hit = np.triu(allowed & np.isfinite(lb) & (value >= self.ub - TOL * max(1.0, self.ub)),
+                      1)
         a, b = np.nonzero(hit)
         return frozenset(zip(a.tolist(), b.tolist(), strict=True))
 

@@ -16,6 +16,7 @@ whether or not it uses them.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -245,8 +246,6 @@ class RouteMaster:
         pricing: an estimate at or above each child's LP value, inf if infeasible or not
         solved in time) for each child of ``parent``; the parent's bounds and basis are
         restored afterwards."""
-        import time
-
         for child in children:
             for e in () if child is None else child.edges:
                 self._row_for(e)
@@ -259,6 +258,7 @@ class RouteMaster:
                 values.append(self.inf)
                 continue
             self.set_node(child)
+            self.h.setBasis(basis)  # each child from the parent's basis
             ok = self.solve(left)
             values.append(float(self.h.getInfo().objective_function_value) if ok else self.inf)
         self.set_node(parent)
