@@ -98,11 +98,18 @@ class RoutingTree:
 
     # -- bounds ---------------------------------------------------------------------------
 
-    def round_up(self, value: float) -> float:
-        """The least routing value at or above ``value`` (values lie on a lattice)."""
-        if not self.grain or not math.isfinite(value):
+    def round_up(self, value: Any) -> Any:
+        """The least routing value at or above ``value`` (values lie on a lattice; a float
+        or an array of them; infinities stay)."""
+        if not self.grain:
             return value
-        return self.grain * math.ceil(value / self.grain - 1e-9)
+        return self.grain * np.ceil(np.asarray(value, dtype=np.float64) / self.grain - 1e-9)
+
+    def closes(self, bound: Any) -> Any:
+        """Whether ``bound`` (a float, or elementwise an array), rounded up to the lattice,
+        reaches the incumbent: no solution cheaper than the incumbent lies at or above it."""
+        hit = self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub)
+        return hit if np.ndim(hit) else bool(hit)
 
     def fleet_cap(self, rows: NodeRows) -> int:
         """At most this many routes in any solution of the node cheaper than the incumbent."""
@@ -161,7 +168,7 @@ class RoutingTree:
             t0 = time.perf_counter()
             comp = pr.completion(carc, allowed)
             bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), cap))
-            if self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub):
+            if self.closes(bound):
                 self.stats["pricing_s"] += time.perf_counter() - t0
                 return NodeResult(bound, True, False, z, x)
             routes, _, _, _ = pr.price(carc, allowed, comp, start, relaxed=True,
@@ -182,7 +189,7 @@ class RoutingTree:
                     bound = max(bound, self.dual_bound(z, min(least, -TOL), cap))
                 self.stats["pricing_s"] += time.perf_counter() - t0
                 if not new:
-                    pruned = self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub)
+                    pruned = self.closes(bound)
                     if (complete and not pruned and escalations < 3
                             and m.artificial_sum(x) > 1e-9):
                         m.scale_artificials(10.0)  # the LP leans on them: dearer, again
@@ -207,12 +214,8 @@ class RoutingTree:
             return frozenset()
         # less a margin for the LP's tolerances, as the pruning test has cap * TOL
         value = z + lb + cap * min(least, -TOL)
-        if self.grain:
-            value = self.grain * np.ceil(value / self.grain - 1e-9)
         # edges that no route within the battery can use (lb inf) are not counted
-        hit = np.triu(allowed & np.isfinite(lb) & (value >= self.ub - TOL * max(1.0, self.ub)),
-                      1)
-        a, b = np.nonzero(hit)
+        a, b = np.nonzero(np.triu(allowed & np.isfinite(lb) & self.closes(value), 1))
         return frozenset(zip(a.tolist(), b.tolist(), strict=True))
 
     # -- the tree -------------------------------------------------------------------------
@@ -233,7 +236,7 @@ class RoutingTree:
         message = ""
         while heap:
             node = heapq.heappop(heap)
-            if self.round_up(node.bound) >= self.ub - TOL * max(1.0, self.ub):
+            if self.closes(node.bound):
                 heap.clear()
                 break
             if on_bound is not None:
@@ -333,9 +336,9 @@ class RoutingTree:
         left = min([unresolved, *(nd.bound for nd in heap)])
         self.stats["open_nodes"] = len(heap)
         self.stats["columns"] = len(self.master.routes)
-        finished = not heap and self.round_up(unresolved) >= self.ub - TOL * max(1.0, self.ub)
+        finished = not heap and self.closes(unresolved)
         # routing values lie on the lattice; the incumbent (with penalties) need not
-        return min(self.round_up(left), self.ub), finished, message
+        return min(float(self.round_up(left)), self.ub), finished, message
 
     def choose_edge(self, rows: NodeRows, frac: dict[Edge, float], value: float,
                     deadline: float | None) -> Edge:
