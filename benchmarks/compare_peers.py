@@ -25,8 +25,8 @@ from _common import print_table, shared_map
 
 import mrta
 import mrta.methods
-from mrta.generate import generate_instance
 from mrta.progress import Progress
+from mrta.study.generate import generate_instance
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The exact decomposition on generated instances of the benchmark maps.
 
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
-        [--parts small,large,bounds] [--parts scale]
+        [--parts small,large,bounds] [--parts scale] [--strategy subset|branch-and-price]
 
 small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 with 8 to 16
 tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks) within
@@ -10,8 +10,11 @@ warehouse-10-20-10-2-1 with waits (120 s), 40 on random-32-32-20 (120 s), by bra
 bounds: bound_only on random-32-32-20 with 100, 200 and 400 tasks (120 s): the proven bound's
 ratio to the best known cost (the cheaper of exact's plan and PyVRP's in 30 s, both
 validated). Columns: status, proof, cost, bound, gap, robots, collisions, iterations
-(partitions up to 16 tasks, column-generation iterations beyond), nodes, seconds; then the
-largest task count proven optimal on each map and the bounds' ratios.
+(the subset master's partitions, or branch-and-price's column-generation iterations), nodes,
+seconds; then the largest task count proven optimal on each map and the bounds' ratios.
+
+--strategy names the routing master of every case it can run (``exact.driver.solve_with``;
+the subset master up to 16 tasks only); without it, ``exact.solve`` chooses.
 
 scale (not in the default parts; 13 minutes measured): every instance of the scale benchmark's
 table (reports/scale/scale.csv, written by benchmarks/scale.py) rebuilt, its bound_only bound
@@ -29,9 +32,11 @@ import time
 
 from _common import ROOT, print_table, shared_map
 
-import exact
 import mrta
-from mrta.generate import generate_instance
+from mrta import exact
+from mrta.exact.driver import STRATEGIES, solve_with
+from mrta.paths.routing_bound import MAX_TASKS
+from mrta.study.generate import generate_instance
 
 MAPS = {"random-32-32-10.map": 120, "room-32-32-4.map": 120, "maze-32-32-2.map": 120,
         "warehouse-10-20-10-2-1.map": 300}
@@ -44,11 +49,15 @@ BOUNDS = [("random-32-32-20.map", n, 120, False, 120.0) for n in (100, 200, 400)
 
 
 def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
-        bound_only: bool = False) -> tuple[list[object], mrta.Solution, float]:
+        bound_only: bool = False, strategy: str | None = None
+        ) -> tuple[list[object], mrta.Solution, float]:
     inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
                              seed=seed, allow_wait=wait)
     t0 = time.perf_counter()
-    sol = exact.solve(inst, time_limit=limit, bound_only=bound_only)
+    if strategy is None or (strategy == "subset" and n > MAX_TASKS):
+        sol = exact.solve(inst, time_limit=limit, bound_only=bound_only)
+    else:
+        sol = solve_with(strategy, inst, time_limit=limit, bound_only=bound_only)
     seconds = time.perf_counter() - t0
     if sol.status.has_solution and not mrta.validate(inst, sol).feasible:
         raise SystemExit(f"{inst.name}: invalid solution")
@@ -65,7 +74,7 @@ def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
 def peer_cost(name: str, n: int, battery: int, seed: int) -> float | None:
     """PyVRP's validated plan (30 s) as a second known cost, if the peers extra is there."""
     try:
-        from peers import pyvrp_peer
+        from mrta.peers import pyvrp_peer
     except ImportError:
         return None
     inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
@@ -114,6 +123,8 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--parts", default="small,large,bounds")
+    ap.add_argument("--strategy", choices=STRATEGIES, default=None,
+                    help="the routing master (default: exact.solve's choice)")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     if "scale" in parts:
@@ -126,13 +137,15 @@ def main() -> None:
     if "large" in parts:
         cases += LARGE
     for name, n, battery, wait, limit in cases:
-        row, sol, seconds = run(name, n, battery, wait, limit, args.seed)
+        row, sol, seconds = run(name, n, battery, wait, limit, args.seed,
+                                strategy=args.strategy)
         rows.append(row)
         if sol.status == mrta.Status.OPTIMAL and seconds <= limit:
             largest[name] = max(largest.get(name, 0), n)
     if "bounds" in parts:
         for name, n, battery, wait, limit in BOUNDS:
-            row, sol, _ = run(name, n, battery, wait, limit, args.seed, bound_only=True)
+            row, sol, _ = run(name, n, battery, wait, limit, args.seed, bound_only=True,
+                              strategy=args.strategy)
             rows.append(row)
             best = min(c for c in (sol.objective, peer_cost(name, n, battery, args.seed))
                        if c is not None)

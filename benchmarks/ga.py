@@ -18,12 +18,12 @@ from typing import Any
 
 from _common import ROOT, print_table, shared_map
 
-import exact
 import mrta
-from heuristics import ga, hga
-from heuristics.hga import hga_params
-from heuristics.search import GAParams
-from mrta.generate import generate_instance
+from mrta import exact
+from mrta.heuristics import ga, hga
+from mrta.heuristics.hga import hga_params
+from mrta.heuristics.search import GAParams
+from mrta.study.generate import generate_instance
 
 UNLIMITED = 10**9
 

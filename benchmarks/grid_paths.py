@@ -15,8 +15,8 @@ import time
 
 from _common import print_table, shared_map
 
-from mrta.generate import generate_instance
 from mrta.grid import Grid, shortest_paths
+from mrta.study.generate import generate_instance
 
 CASES = [("li2017-like 17x17", None, 10), ("random-32-32-20.map", "random-32-32-20.map", 40),
          ("warehouse-10-20-10-2-1.map", "warehouse-10-20-10-2-1.map", 100)]

@@ -27,10 +27,10 @@ import time
 
 from _common import print_table
 
-import milp
-from milp import Options, build
-from mrta.generate import generate_instance
+from mrta import milp
 from mrta.instance import Instance
+from mrta.milp import Options, build
+from mrta.study.generate import generate_instance
 
 BASE = {"side": 8, "tasks": 5, "robots": 3, "battery": 24}
 FAMILIES = {"side": [6, 8, 10, 12], "tasks": [3, 5, 7, 9], "robots": [2, 3, 4, 5],
@@ -65,7 +65,7 @@ def main() -> None:
     opts = Options(prune=False, symmetry=False, robot_lower_bound=False, robot_upper_bound=False,
                    cutoff=False, routing_bound=False) if args.bare else Options()
     if args.seeds:
-        from mrta.harness import parse_seeds
+        from mrta.study.harness import parse_seeds
 
         runs = [("seed", seed, dict(BASE), seed) for seed in parse_seeds(args.seeds)]
     else:
@@ -124,8 +124,8 @@ def measure_child(backend: str, side: str, tasks: str, fleet: str, battery: str,
     """(in a fresh process) build, pass to HiGHS, run it 0.5 s; print the figures as JSON."""
     import resource
 
-    from milp.model import estimate
-    from milp.solver import solve_model
+    from mrta.milp.model import estimate
+    from mrta.milp.solver import solve_model
 
     robots = int(copies)
     inst = instance(1, int(side), int(tasks), int(fleet), int(battery))

@@ -46,7 +46,7 @@ from _common import ROOT, print_table, shared_map
 from compare_peers import MAPS, MapSetting, run
 
 import mrta
-from mrta.generate import generate_instance
+from mrta.study.generate import generate_instance
 
 # The two maps that compare_peers does not use. Every instance below generates at 100-400
 # tasks (Berlin) and 1000 tasks (warehouse-20-40) with robots = max(min_robots, tasks // 10).

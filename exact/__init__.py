@@ -1,6 +1,7 @@
-"""Exact at full size: the routing relaxation as master, collision-aware paths as sub-problem,
-no-good cuts between them (see docs/exact.md)."""
+"""Exact at full size: a routing master (the routing relaxation) hands partitions of the tasks
+to one leaf (collision-aware paths: planner, conflict-based search, restricted MILP), closed by
+no-good cuts (see docs/exact.md)."""
 
-from exact.decomposition import solve
+from mrta.exact.driver import solve
 
 __all__ = ["solve"]

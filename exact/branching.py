@@ -18,17 +18,17 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from exact.columns import Edge, NodeRows, RouteMaster, route_edges
-from exact.pricing import Pricer
+from mrta.clock import Deadline, now
+from mrta.exact.labelling import Pricer
+from mrta.exact.partition import Leaf, OnLeaf
+from mrta.exact.route_master import Edge, NodeRows, RouteMaster, route_edges
+from mrta.solution import TOL, at_most, tol
 
-TOL = 1e-6
 BIG = 1 << 30  # an edge flow bound that does not bind
 MAX_LABELS = 3_000_000  # per exact pricing
 # subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
@@ -58,19 +58,15 @@ class NodeResult:
     eliminated: frozenset[Edge] = frozenset()  # edges no cheaper solution of the node uses
 
 
-@dataclass
-class Leaf:
-    routes: list[list[int]]
-    value: float  # routing value (fixed + distance along shortest legs)
-
-
 class RoutingTree:
     """Column generation and branch-and-price for one instance's routing relaxation."""
+
+    name = "branch-and-price"
 
     def __init__(self, d: np.ndarray, *, n_tasks: int, service: int, battery: int,
                  robots: int, robots_lower: int, fixed_cost: float, distance_cost: float,
                  unreachable: int, incumbent: float, threads: int | None = None,
-                 ng_size: int = 8):
+                 ng_size: int = 8, log: bool = False):
         self.n = n_tasks
         self.fixed, self.dc = float(fixed_cost), float(distance_cost)
         self.pricer = Pricer(d, service, battery, distance_cost, fixed_cost, unreachable,
@@ -78,8 +74,11 @@ class RoutingTree:
         self.ub = float(incumbent)
         big = 2.0 * (incumbent if math.isfinite(incumbent) else 0.0) + 10.0 * (
             fixed_cost + distance_cost * float(battery)) + 1.0
-        self.master = RouteMaster(d, fixed_cost, distance_cost, n_tasks, big, threads)
+        self.master = RouteMaster(d, fixed_cost, distance_cost, n_tasks, big, threads, log)
         self.robots = int(min(robots, n_tasks))
+        # no routing costs more (each route at most the battery's moves): a region bounded
+        # above it holds none
+        self.dearest = self.robots * (self.fixed + self.dc * float(battery))
         self.robots_lower = int(max(1, min(robots_lower, self.robots)))
         exists = self.pricer.exists
         out_in = np.where(exists[0, 1:] & exists[1:, 0],
@@ -107,8 +106,10 @@ class RoutingTree:
 
     def closes(self, bound: Any) -> Any:
         """Whether ``bound`` (a float, or elementwise an array), rounded up to the lattice,
-        reaches the incumbent: no solution cheaper than the incumbent lies at or above it."""
-        hit = self.round_up(bound) >= self.ub - TOL * max(1.0, self.ub)
+        reaches the incumbent: no solution cheaper than the incumbent lies at or above it
+        (an infinite bound: no solution at all)."""
+        reach = self.ub - tol(self.ub) if math.isfinite(self.ub) else math.inf
+        hit = self.round_up(bound) >= reach
         return hit if np.ndim(hit) else bool(hit)
 
     def fleet_cap(self, rows: NodeRows) -> int:
@@ -132,8 +133,9 @@ class RoutingTree:
 
     # -- one node -------------------------------------------------------------------------
 
-    def solve_node(self, node: Node, deadline: float | None) -> NodeResult:
+    def solve_node(self, node: Node, deadline: Deadline | float | None) -> NodeResult:
         m, pr = self.master, self.pricer
+        deadline = Deadline.of(deadline)
         rows = node.rows
         forbidden = set(rows.forbidden())
         m.set_node(rows)
@@ -145,16 +147,15 @@ class RoutingTree:
         if cap < rows.fleet[0]:
             return NodeResult(math.inf, True, True)
         escalations = 0
-        while True:
-            left = None if deadline is None else deadline - time.perf_counter()
-            if left is not None and left <= 0:
+        while True:  # column generation: one LP and one pricing a turn
+            if deadline.passed():
                 return NodeResult(bound, False, False, timed_out=True)
-            t0 = time.perf_counter()
-            ok = m.solve(left)
-            self.stats["lp_s"] += time.perf_counter() - t0
+            t0 = now()
+            ok = m.solve(deadline.seconds())
+            self.stats["lp_s"] += now() - t0
             if not ok:
-                if deadline is not None and (time.perf_counter() >= deadline - 0.05
-                                             or "ime limit" in m.status()):
+                if deadline.at is not None and (deadline.left() <= 0.05
+                                                or "ime limit" in m.status()):
                     return NodeResult(bound, False, False, timed_out=True)
                 # no claim from HiGHS: the node keeps the bound proven so far
                 self.stats["lp_failures"] = self.stats.get("lp_failures", 0) + 1
@@ -165,11 +166,11 @@ class RoutingTree:
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
             pr.set_cuts(m.cuts, m.cut_duals(y))
             start = self.fixed - y[m.fleet_row]
-            t0 = time.perf_counter()
+            t0 = now()
             comp = pr.completion(carc, allowed)
             bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), cap))
             if self.closes(bound):
-                self.stats["pricing_s"] += time.perf_counter() - t0
+                self.stats["pricing_s"] += now() - t0
                 return NodeResult(bound, True, False, z, x)
             routes, _, _, _ = pr.price(carc, allowed, comp, start, relaxed=True,
                                        max_labels=200_000)
@@ -177,17 +178,17 @@ class RoutingTree:
             new = m.add(routes, forbidden)
             if not new:  # the heuristic found nothing new: the exact labelling
                 self.stats["exact_pricings"] += 1
-                t1 = time.perf_counter()
+                t1 = now()
                 routes, _, least, complete = pr.price(carc, allowed, comp, start,
                                                       relaxed=False,
                                                       max_labels=self.label_budget(deadline))
                 self.stats["labels"] += pr.labels
                 self.stats["exact_labels"] += pr.labels
-                self.stats["exact_s"] += time.perf_counter() - t1
+                self.stats["exact_s"] += now() - t1
                 new = m.add(routes, forbidden)
                 if complete:  # every route's reduced cost is at least ``least``
                     bound = max(bound, self.dual_bound(z, min(least, -TOL), cap))
-                self.stats["pricing_s"] += time.perf_counter() - t0
+                self.stats["pricing_s"] += now() - t0
                 if not new:
                     pruned = self.closes(bound)
                     if (complete and not pruned and escalations < 3
@@ -200,7 +201,7 @@ class RoutingTree:
                         gone = self.eliminate(z, carc, allowed, comp, start, least, cap)
                     return NodeResult(bound, pruned, complete, z, x, eliminated=gone)
             else:
-                self.stats["pricing_s"] += time.perf_counter() - t0
+                self.stats["pricing_s"] += now() - t0
 
     def eliminate(self, z: float, carc: np.ndarray, allowed: np.ndarray,
                   comp: np.ndarray | None, start: float, least: float, cap: int
@@ -220,27 +221,25 @@ class RoutingTree:
 
     # -- the tree -------------------------------------------------------------------------
 
-    def run(self, leaf: Callable[[Leaf], float], deadline: float | None,
-            fleet_only: bool = False, on_bound: Callable[[float], None] | None = None
-            ) -> tuple[float, bool, str]:
+    def run(self, leaf: OnLeaf, deadline: Deadline | float | None,
+            fleet_only: bool = False) -> tuple[float, bool, str]:
         """Best-first branch-and-price. ``leaf`` gets each integral node's routes and returns
         what that partition costs with collisions (at least its routing value; the incumbent
         is updated through :meth:`improve`). Returns (proven bound, finished, message).
 
         ``fleet_only`` branches on the fleet only (a bound, no proof search)."""
+        deadline = Deadline.of(deadline)
         seq = itertools.count()
         root = Node(-math.inf, next(seq), NodeRows((self.robots_lower, self.robots)))
         heap: list[Node] = [root]
         unresolved = math.inf  # the least bound of regions left without a proof
         cut_rounds: dict[int, int] = {}
         message = ""
-        while heap:
+        while heap:  # solve_node answers to the deadline first thing
             node = heapq.heappop(heap)
             if self.closes(node.bound):
                 heap.clear()
                 break
-            if on_bound is not None:
-                on_bound(min(node.bound, unresolved))
             self.stats["nodes"] += 1
             res = self.solve_node(node, deadline)
             if res.eliminated:
@@ -255,8 +254,8 @@ class RoutingTree:
                 heap.append(Node(res.bound, 0, node.rows))
                 message = "the time limit ran out in branch-and-price"
                 break
-            if res.pruned:
-                continue
+            if res.pruned or res.bound > self.dearest + tol(self.dearest):
+                continue  # nothing cheaper than the incumbent here, or no routing at all
             if (res.converged and res.x is not None and not fleet_only
                     and len(self.master.cuts) < MAX_CUTS
                     and self.n <= SEPARATE_MAX_TASKS and node.depth <= CUT_DEPTH
@@ -317,7 +316,7 @@ class RoutingTree:
                 continue
             value = float(sum(self.master.route_cost(r) for r in routes))
             cost = leaf(Leaf([list(r) for r in routes], value))
-            if cost <= value + TOL * max(1.0, value):
+            if at_most(cost, value):
                 continue  # the partition's best is its routing value: the node is settled
             # the rest of the region: every solution of the node but this partition
             edges: dict[Edge, int] = {}
@@ -341,17 +340,19 @@ class RoutingTree:
         return min(float(self.round_up(left)), self.ub), finished, message
 
     def choose_edge(self, rows: NodeRows, frac: dict[Edge, float], value: float,
-                    deadline: float | None) -> Edge:
+                    deadline: Deadline) -> Edge:
         """The edge to branch on: of the STRONG most fractional, the one whose two children's
         LPs over the present columns rise most (the product of the rises, Achterberg's
         rule), each child at most to the incumbent; the most fractional without time."""
         ranked = sorted(frac, key=lambda k: (-min(frac[k] % 1, 1 - frac[k] % 1), k))
-        left = math.inf if deadline is None else deadline - time.perf_counter()
+        left = deadline.left()
         if STRONG <= 1 or len(ranked) == 1 or left < 1.0:
             return ranked[0]
-        t0 = time.perf_counter()
+        t0 = now()
         best, best_score = ranked[0], -math.inf
         for e in ranked[:STRONG]:
+            if deadline.passed():
+                break
             v = frac[e]
             kids = [_with_edge(rows, e, -math.inf, math.floor(v)),
                     _with_edge(rows, e, math.ceil(v), math.inf)]
@@ -359,29 +360,28 @@ class RoutingTree:
             rise = [max(min(z, self.ub) - value, 1e-6) for z in zs]
             if rise[0] * rise[1] > best_score:
                 best, best_score = e, rise[0] * rise[1]
-        self.stats["strong_s"] = self.stats.get("strong_s", 0.0) + time.perf_counter() - t0
+        self.stats["strong_s"] = self.stats.get("strong_s", 0.0) + now() - t0
         return best
 
-    def cg_dive(self, rows: NodeRows, leaf: Callable[[Leaf], float],
-                deadline: float | None) -> None:
+    def cg_dive(self, rows: NodeRows, leaf: OnLeaf, deadline: Deadline) -> None:
         """A primal heuristic: fix the column with the largest fractional value to 1, price
         again (heuristic labelling only), repeat until the LP is integral; its routes go to
         ``leaf``. The node's bounds are restored afterwards by the next ``set_node``."""
         m, pr = self.master, self.pricer
-        end = None if deadline is None else time.perf_counter() + 0.15 * (
-            deadline - time.perf_counter())
+        end = Deadline.never() if deadline.at is None else Deadline.within(
+            0.15 * deadline.left())
         m.set_node(rows)
         forbidden = set(rows.forbidden())
         allowed = pr.exists.copy()
         for a, b in forbidden:
             allowed[a, b] = allowed[b, a] = False
-        t0 = time.perf_counter()
+        t0 = now()
         try:
             for _ in range(self.n):
                 for _ in range(50):
-                    if end is not None and time.perf_counter() > end:
+                    if end.passed():
                         return
-                    if not m.solve(None if end is None else end - time.perf_counter()):
+                    if not m.solve(end.seconds()):
                         return
                     z, x, y = m.values()
                     carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
@@ -399,37 +399,37 @@ class RoutingTree:
                 if not len(frac):
                     chosen = [m.routes[k] for k in np.flatnonzero(xr > 0.5)]
                     value = float(sum(m.route_cost(r) for r in chosen))
-                    if value < self.ub - TOL * max(1.0, self.ub):
+                    if not at_most(self.ub, value):  # cheaper than the incumbent
                         leaf(Leaf([list(r) for r in chosen], value))
                     return
                 k = int(frac[np.argmax(xr[frac])])
                 m.h.changeColBounds(m.route_cols[k], 1.0, m.inf)
         finally:
-            self.stats["dive_s"] = self.stats.get("dive_s", 0.0) + time.perf_counter() - t0
+            self.stats["dive_s"] = self.stats.get("dive_s", 0.0) + now() - t0
 
-    def dive(self, leaf: Callable[[Leaf], float], deadline: float | None) -> None:
+    def dive(self, leaf: OnLeaf, deadline: Deadline) -> None:
         """An incumbent from the columns so far: the restricted master as a MIP."""
         share, cap = (0.15, 15.0) if self.stats["nodes"] <= 1 else (0.05, 5.0)
-        left = cap if deadline is None else share * (deadline - time.perf_counter())
+        left = cap if deadline.at is None else share * deadline.left()
         if left < 0.05:
             return
-        t0 = time.perf_counter()
+        t0 = now()
         routes = self.master.best_partition(self.robots, min(left, cap), self.ub)
-        self.stats["mip_s"] = self.stats.get("mip_s", 0.0) + time.perf_counter() - t0
+        self.stats["mip_s"] = self.stats.get("mip_s", 0.0) + now() - t0
         if routes is None:
             return
         value = float(sum(self.master.route_cost(r) for r in routes))
-        if value < self.ub - TOL * max(1.0, self.ub):
+        if not at_most(self.ub, value):  # cheaper than the incumbent
             leaf(Leaf([list(r) for r in routes], value))
 
-    def label_budget(self, deadline: float | None) -> int:
+    def label_budget(self, deadline: Deadline) -> int:
         """Labels the exact pricing may make: the labelling (compiled, uninterruptible) must
         end by the deadline, at the label rate measured so far."""
-        if deadline is None:
+        if deadline.at is None:
             return MAX_LABELS
         made, spent = self.stats["exact_labels"], self.stats["exact_s"]
         rate = made / spent if spent > 0.05 else 20_000.0  # labels a second
-        left = deadline - time.perf_counter()
+        left = deadline.left()
         # dominance makes a label dearer as the lists grow: a margin
         return int(min(MAX_LABELS, max(1_000, 0.5 * rate * left)))
 

@@ -25,15 +25,16 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from mrta.clock import Deadline
+from mrta.collisions import Conflict, Constraint, find_conflicts, positions
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
-from mrta.planner import settle_step, trace_back
+from mrta.paths.planner import settle_step, trace_back
 
 INF = math.inf
 MAX_ORDERS = 400  # task orders per robot within the slack; beyond, the search gives up
@@ -48,25 +49,32 @@ class Constraints:
     pin: frozenset[tuple[int, int]] = frozenset()  # (t, cell)
     no_move: frozenset[tuple[int, int, int]] = frozenset()  # (t, a, b)
 
-    def add(self, forbid: tuple[int, int] | None = None, pin: tuple[int, int] | None = None,
-            no_move: tuple[int, int, int] | None = None) -> Constraints:
-        return Constraints(self.forbid | ({forbid} if forbid else set()),
-                           self.pin | ({pin} if pin else set()),
-                           self.no_move | ({no_move} if no_move else set()))
+    def add(self, c: Constraint) -> Constraints:
+        """These constraints and one branch's of a conflict (mrta.collisions)."""
+        return Constraints(self.forbid | set(c.forbid), self.pin | set(c.pin),
+                           self.no_move | set(c.no_move))
 
 
 class GiveUp(Exception):
-    """The search cannot settle the partition within its limits (orders, time)."""
+    """The search cannot settle the partition within its size limits (orders, nodes); the
+    time limit is :class:`mrta.clock.OutOfTime`."""
 
 
-def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int) -> list[tuple[int, ...]]:
+def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
+                     deadline: Deadline | None = None) -> list[tuple[int, ...]]:
     """Every order of ``tasks`` (points) whose tour along shortest legs is within ``slack``
-    moves of the shortest one, cheapest first."""
+    moves of the shortest one, cheapest first. Raises :class:`GiveUp` past the order limit,
+    :class:`mrta.clock.OutOfTime` past ``deadline``."""
     tasks = list(tasks)
+    clock = deadline or Deadline.never()
     found: list[tuple[int, tuple[int, ...]]] = []
     best = [INF]
+    calls = [0]
 
     def dfs(prefix: list[int], length: int, left: set[int], limit: float) -> None:
+        calls[0] += 1
+        if calls[0] % 1024 == 0:  # a call is about a microsecond: the clock every thousand
+            clock.check()
         if not left:
             total = length + int(d[prefix[-1], 0])
             found.append((total, tuple(prefix)))
@@ -115,9 +123,10 @@ class LowLevel:
     """The space-time programme of one robot over a corridor, for fixed task orders."""
 
     def __init__(self, inst: Instance, orders: list[tuple[int, ...]], slack: int,
-                 horizon: int):
+                 horizon: int, deadline: Deadline | None = None):
         self.inst = inst
         self.orders = orders
+        self.deadline = deadline or Deadline.never()
         legs = {leg for order in orders for leg in itertools.pairwise([0, *order, 0])}
         self.cells = np.union1d(inst.paths.corridor(legs, slack), [inst.depot])
         local = np.full(inst.grid.size + 1, -1, dtype=np.int64)
@@ -133,6 +142,7 @@ class LowLevel:
         if cons not in self.cache:
             best: tuple[float, list[int] | None] = (INF, None)
             for order in self.orders:
+                self.deadline.check()
                 c, p = self.plan(order, cons)
                 if c < best[0] - 1e-9:
                     best = (c, p)
@@ -238,43 +248,29 @@ class _Node:
     cons: tuple[Constraints, ...] = field(compare=False)
     paths: tuple[tuple[int, ...], ...] = field(compare=False)
     costs: tuple[float, ...] = field(compare=False)
-    accepted: frozenset[tuple[object, ...]] = field(compare=False)
+    accepted: frozenset[Conflict] = field(compare=False)
 
 
-def collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> list[tuple[object, ...]]:
-    """Every collision as a key: ("v", a, b, t, cell) or ("s", a, b, t, u, v), earliest first."""
-    out: list[tuple[object, ...]] = []
-    depot = inst.depot
-    horizon = max(len(p) for p in paths)
-    pos = np.full((len(paths), horizon + 1), depot, dtype=np.int64)
-    for k, p in enumerate(paths):
-        pos[k, : len(p)] = p
-    for t in range(horizon):
-        if inst.vertex_conflicts:
-            for a, b in itertools.combinations(range(len(paths)), 2):
-                if pos[a, t] == pos[b, t] and pos[a, t] != depot:
-                    out.append(("v", a, b, t, int(pos[a, t])))
-        if inst.swap_conflicts:
-            for a, b in itertools.combinations(range(len(paths)), 2):
-                u, v = int(pos[a, t]), int(pos[a, t + 1])
-                if (u != v and u != depot and v != depot and pos[b, t] == v
-                        and pos[b, t + 1] == u):
-                    out.append(("s", a, b, t, u, v))
-    return out
+def collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> list[Conflict]:
+    """Every collision of the rules counted, one per robot pair, earliest first (at one step
+    in the rules' registry order, then by robots): :func:`mrta.collisions.find_conflicts`."""
+    return find_conflicts(positions(paths, inst.depot), inst.depot, inst.conflicts)
 
 
 def settle(inst: Instance, subsets: Sequence[Sequence[int]], cutoff: float,
-           deadline: float | None, max_nodes: int = 20_000
+           deadline: Deadline | float | None, max_nodes: int = 20_000
            ) -> tuple[float, list[list[int]] | None, bool]:
     """The cheapest plan for robots serving these task sets (points 1..n), if it costs less
     than ``cutoff``. Returns (its cost or ``cutoff``, its paths or None, proven): proven True
     means the cost is exact (or nothing of this partition costs less than ``cutoff``).
-    Raises :class:`GiveUp` when an order list or the node limit is too large."""
+    Raises :class:`GiveUp` when an order list or the node limit is too large, and
+    :class:`mrta.clock.OutOfTime` once ``deadline`` has passed."""
+    clock = Deadline.of(deadline)
     d = inst.paths.matrix
     dc, pen = inst.distance_cost, inst.penalty
     tours = []
     for sub in subsets:
-        orders = candidate_orders(d, sub, 0)
+        orders = candidate_orders(d, sub, 0, clock)
         stops = [0, *orders[0], 0]
         tours.append(sum(int(d[a, b]) for a, b in itertools.pairwise(stops)))
     value = inst.fixed_cost * len(subsets) + dc * sum(tours)
@@ -285,11 +281,11 @@ def settle(inst: Instance, subsets: Sequence[Sequence[int]], cutoff: float,
         slack = min(slack, math.floor((cutoff - value) / dc - 1e-9))
     lows = []
     for sub, tour in zip(subsets, tours, strict=True):
-        orders = candidate_orders(d, sub, slack)
+        orders = candidate_orders(d, sub, slack, clock)
         services = inst.service_time * len(sub)
         horizon = inst.battery if inst.allow_wait else min(inst.battery,
                                                               tour + slack + services)
-        lows.append(LowLevel(inst, orders, slack, horizon))
+        lows.append(LowLevel(inst, orders, slack, horizon, clock))
     seq = itertools.count()
     cons0 = tuple(Constraints() for _ in subsets)
     first = [lo.best(c) for lo, c in zip(lows, cons0, strict=True)]
@@ -311,22 +307,13 @@ def settle(inst: Instance, subsets: Sequence[Sequence[int]], cutoff: float,
         nodes += 1
         if nodes > max_nodes:
             raise GiveUp(f"more than {max_nodes} search nodes")
-        if deadline is not None and time.perf_counter() > deadline:
-            raise GiveUp("the time limit")
+        clock.check()
         c = found[0]
-        a, b, t = int(c[1]), int(c[2]), int(c[3])  # type: ignore[call-overload]
-        if c[0] == "v":
-            cell = int(c[4])  # type: ignore[call-overload]
-            a_avoids = node.cons[a].add(forbid=(t, cell))
-            a_does = node.cons[a].add(pin=(t, cell))
-            b_avoids = node.cons[b].add(forbid=(t, cell))
-            b_does = node.cons[b].add(pin=(t, cell))
-        else:  # a moves u -> v while b moves v -> u
-            u, v = int(c[4]), int(c[5])  # type: ignore[call-overload]
-            a_avoids = node.cons[a].add(no_move=(t, u, v))
-            a_does = node.cons[a].add(pin=(t, u)).add(pin=(t + 1, v))
-            b_avoids = node.cons[b].add(no_move=(t, v, u))
-            b_does = node.cons[b].add(pin=(t, v)).add(pin=(t + 1, u))
+        a, b = c.robots
+        avoid_a, avoid_b = c.constraints()  # what each robot must not do to avoid it
+        take_a, take_b = c.pins()  # what each robot does in it
+        a_avoids, a_does = node.cons[a].add(avoid_a), node.cons[a].add(take_a)
+        b_avoids, b_does = node.cons[b].add(avoid_b), node.cons[b].add(take_b)
         children = [(a, a_avoids, -1, node.cons[b], False),  # 1. a avoids it
                     (a, a_does, b, b_avoids, False),  # 2. a does it, b avoids it
                     (a, a_does, b, b_does, True)]  # 3. both: accepted and paid

@@ -15,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from heuristics.search import INFEASIBLE, GAParams, GeneticSearch, Individual, SearchResult
-from mrta.collisions import count_collisions, positions
+from mrta.clock import Deadline
+from mrta.collisions import positions, total
+from mrta.heuristics.search import INFEASIBLE, GAParams, GeneticSearch, Individual, SearchResult
 from mrta.instance import Instance
+from mrta.paths.routes import PathBook, Routes, greedy_cut, routing_cost
 from mrta.progress import OnProgress, Progress
-from mrta.routes import PathBook, Routes, greedy_cut, routing_cost
 from mrta.solution import Route, Solution, Status
 from mrta.stop import MaxGenerations, Stop
 from mrta.validate import certify
@@ -39,8 +40,7 @@ class PaperEvaluator:
         if hit is None:
             inst = self.inst
             pos = positions([self.book.path(r) for r in routes], inst.depot)
-            vertex, swap = count_collisions(pos, inst.depot, inst.conflicts)
-            cn = vertex + swap
+            cn = total(pos, inst.depot, inst.conflicts)  # the paper's CN, every rule counted
             fitness = routing_cost(inst, routes) + inst.penalty * cn
             excess = len(routes) - inst.robots
             if excess > 0:
@@ -136,7 +136,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     rng = np.random.default_rng(seed)
     evaluate = PaperEvaluator(instance, greedy_cut)
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng)
-    deadline = None if time_limit is None else t0 + time_limit
+    deadline = Deadline.within(time_limit)
     report = progress_reporter(instance, "ga", seed, evaluate.book, on_progress)
     result = search.run(stop or default_stop(params), report, deadline=deadline)
     best = result.best

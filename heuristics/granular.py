@@ -12,7 +12,7 @@ stretch between them); 2-opt* between routes in both orientations (exchange the 
 head to head and tail to tail); and, per u, relocate u into an unused robot when the fleet has
 one. A move is taken when it lowers the penalised cost: fixed plus distance, plus a weight per
 step a route runs over its robot's battery (moves plus service; each slot of ``route`` has its
-own, ``cap[r]``, for the staggered departures of :mod:`heuristics.local_search`). As in HGS,
+own, ``cap[r]``, for the staggered departures of :mod:`mrta.heuristics.local_search`). As in HGS,
 the weight lets the search cross infeasible routings; the caller adapts it and repairs with a
 larger one.
 

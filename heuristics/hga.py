@@ -5,7 +5,7 @@ collision-aware path planning.
 - decoding: the optimal split of the permutation into routes under the battery, the fleet and
   the fixed cost (Prins 2004), instead of the greedy cut;
 - local search on the decoded routes (relocate, swap, 2-opt, 2-opt* over each task's 20
-  nearest, priced in O(1), compiled: :mod:`heuristics.granular`), written back into the
+  nearest, priced in O(1), compiled: :mod:`mrta.heuristics.granular`), written back into the
   chromosome (Lamarckian); it may cross routings over the battery at an adaptive cost per step
   over it, and repairs them (HGS's penalised infeasibility);
 - anytime: the split of the nearest-neighbour tour is the first individual, reported at once;
@@ -13,7 +13,7 @@ collision-aware path planning.
 - population management: duplicate routings are replaced by fresh random individuals;
 - intensification: the GA has the first tenth of the search time (``GA_SHARE``), or less
   when its patience ends it; the GA's best routing then goes to the iterated local search of
-  :mod:`heuristics.ils` (remove a cluster of tasks or a route, reinsert, search around,
+  :mod:`mrta.heuristics.ils` (remove a cluster of tasks or a route, reinsert, search around,
   late acceptance) for the rest of it, or until its patience. Measured at 30 s on
   warehouse-10-20-10-2-1 with 400 tasks (seed 1): the GA alone ended at a routing cost of
   14138, the iterated local search alone, from the nearest-neighbour split, at 13342-13462
@@ -28,25 +28,25 @@ collision-aware path planning.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from heuristics.ga import PaperEvaluator, progress_reporter, to_solution, with_overrides
-from heuristics.ils import perturbed
-from heuristics.local_search import LocalSearch
-from heuristics.search import GAParams, GeneticSearch, Individual
+from mrta.clock import PLANNING_END, ROUTING_END, Budget, now
+from mrta.heuristics.ga import PaperEvaluator, progress_reporter, to_solution, with_overrides
+from mrta.heuristics.ils import perturbed
+from mrta.heuristics.local_search import LocalSearch
+from mrta.heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
-from mrta.planner import planned_solution
+from mrta.paths.planner import planned_solution
+from mrta.paths.routes import Routes, optimal_split
 from mrta.progress import OnProgress
-from mrta.routes import Routes, optimal_split
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
 
-SEARCH_END = 0.75  # share of the time limit by which the routing search is done
-PLANNING_END = 0.95  # share of the time limit by which the collision-aware paths are done
+# The budget's shares, ROUTING_END (the routing search is done) and PLANNING_END (the
+# collision-aware paths are done), are mrta.clock's, with every other solver's.
 GA_SHARE = 0.1  # share of the search time for the GA; the iterated local search has the rest
 # The option ``reserve``: the routing keeps that share of each robot's battery free where it
 # can, at RESERVE_WEIGHT x the distance cost per step taken of it, for the staggered departures
@@ -57,7 +57,7 @@ RESERVE_WEIGHT = 2.0
 # The option ``stagger`` = W: the robots' batteries form a staircase (the k-th longest route
 # ends k // W steps before the battery, in the split and the local searches), so that robots
 # can leave the depot one after another. Off by default for the same reason: measured on the
-# same instance (40 s, seed 1, 25 robots used without it; the GA alone, before heuristics.ils),
+# same instance (40 s, seed 1, 25 robots used without it; the GA alone, before mrta.heuristics.ils),
 # W = 8 left 11 collisions of 65 for 3.8% more cost (14771 against 14235), W = 2 one for 12%
 # more, W = 1 none for 33% more (34 robots). Under the paper's prices a collision (0.6) costs
 # less than one move (2), so neither a detour nor a shorter route pays for itself; the plan
@@ -169,12 +169,12 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     or the number of tasks when larger); a generation cap only applies when the caller set
     one (``params`` or a ``generations`` override). The iterated local search then runs on
     the GA's best routing until the search time ends, or ``ils_patience`` iterations without
-    a better routing (default :func:`heuristics.ils.default_patience`). ``overrides`` change
+    a better routing (default :func:`mrta.heuristics.ils.default_patience`). ``overrides`` change
     fields of the :class:`GAParams` (the method's options); ``on_progress`` hears of every
     generation, then of the local search's better routings (one step each), and the
     solution's ``history`` has a (best, mean) entry for each of them alike.
     """
-    t0 = time.perf_counter()
+    budget = Budget.starting_now(time_limit)
     capped = params is not None or "generations" in overrides
     params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
@@ -185,10 +185,8 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         stop = NoImprovement(patience or default_patience(instance.n_tasks))
         if capped:
             stop = stop | MaxGenerations(params.generations)
-    deadline = ga_deadline = None
-    if time_limit is not None:  # leave a quarter of the budget for the path planning
-        deadline = t0 + SEARCH_END * time_limit
-        ga_deadline = t0 + GA_SHARE * SEARCH_END * time_limit
+    deadline = budget.share(ROUTING_END)  # the rest of the budget is the path planning's
+    ga_deadline = budget.share(GA_SHARE * ROUTING_END)
     search = GeneticSearch(instance.n_tasks, params, evaluate, rng, distinct=True)
     report = progress_reporter(instance, "hga", seed, evaluate.paper.book, on_progress)
     result = search.run(stop, report, deadline=ga_deadline, starts=[nearest_tour(instance)])
@@ -220,21 +218,21 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     planned = 0
     # the paths must end in time too: the planner stops re-planning at this deadline, leaving
     # a little of the budget for checking the plan
-    end = None if time_limit is None else t0 + PLANNING_END * time_limit
+    end = budget.share(PLANNING_END)
     for cand in pool:
-        if end is not None and best is not None and time.perf_counter() + last > end:
+        if best is not None and end.left() < last:
             break
-        started = time.perf_counter()
+        started = now()
         routes = [list(r) for r in cand.routes]
-        sol = planned_solution(instance, routes, "hga", book, deadline=end)
+        sol = planned_solution(instance, routes, "hga", book, deadline=end.at)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         cost = float(sol.objective or 0)
         if best is None or cost < best[0] - 1e-9:
             best = (cost, routes, [list(r.path) for r in sol.routes])
-        last = time.perf_counter() - started
+        last = now() - started
     if best is None:
-        return to_solution(instance, "hga", seed, [], [], result, time.perf_counter() - t0,
+        return to_solution(instance, "hga", seed, [], [], result, budget.elapsed(),
                            feasible=False)
     _, routes, paths = best
-    return to_solution(instance, "hga", seed, routes, paths, result, time.perf_counter() - t0,
+    return to_solution(instance, "hga", seed, routes, paths, result, budget.elapsed(),
                        True, candidates=len(pool), planned=planned)

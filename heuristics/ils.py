@@ -6,14 +6,14 @@ perturbation: a few nearby clients removed and reinserted, then a local search o
 the perturbed routes); the acceptance is late-acceptance hill climbing (Burke and Bykov 2017:
 a candidate is taken when it is no dearer than the current routing, or than the entry of a
 list of ``HISTORY`` costs that the iteration number points at; an entry falls to the current
-cost when that is lower). The code is ours, on the kernel of :mod:`heuristics.granular`:
+cost when that is lower). The code is ours, on the kernel of :mod:`mrta.heuristics.granular`:
 
 - perturbation: a random task and up to ``max_remove - 1`` of its nearest tasks leave their
   routes (or, three times in ten, every task of the shorter of two random routes: the move
   that frees a robot, which the cluster rarely makes); each, in random order, goes back at its
   cheapest place, the battery's penalty included: before or after one of its nearest tasks,
   or alone on an unused robot, or, when all of those are over a battery, anywhere;
-- local search: :func:`heuristics.granular.improve` with the touched routes marked, so the
+- local search: :func:`mrta.heuristics.granular.improve` with the touched routes marked, so the
   pass tries only pairs in them. Measured at 400 tasks (warehouse-10-20-10-2-1, from the
   nearest-neighbour split): 71 us an iteration when one task is removed and the battery is
   hard, 217 us with this module's perturbation, 985 us at a weight of 2 per step over a
@@ -27,15 +27,15 @@ cost when that is lower). The code is ours, on the kernel of :mod:`heuristics.gr
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
 
-from heuristics.granular import _at, _cost, _insert, _rebuild, _remove, improve
-from heuristics.local_search import HARD, LocalSearch
+from mrta.clock import NEVER, Deadline
 from mrta.compiled import njit
-from mrta.routes import Routes, route_moves
+from mrta.heuristics.granular import _at, _cost, _insert, _rebuild, _remove, improve
+from mrta.heuristics.local_search import HARD, LocalSearch
+from mrta.paths.routes import Routes, route_moves
 
 MAX_REMOVE = 12  # tasks a perturbation removes at most, around one task
 ROUTE_SHARE = 0.3  # perturbations that remove a whole route instead (to free a robot)
@@ -218,12 +218,12 @@ TARGET = (0.55, 0.75)  # the share of candidates within the batteries that the w
 
 
 def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
-              deadline: float | None = None, patience: int | None = None,
+              deadline: Deadline = NEVER, patience: int | None = None,
               on_better: Callable[[Routes], None] | None = None) -> Routes:
     """The best routing the iterated local search finds from ``routes`` (within the
     battery, as they must be; a start over the staircase of ``stagger`` is searched, and
-    comes back unchanged if no routing within the staircase is found), until ``deadline`` (a
-    ``time.perf_counter`` value) or ``patience`` iterations without a better one (default
+    comes back unchanged if no routing within the staircase is found), until ``deadline`` or
+    ``patience`` iterations without a better one (default
     :func:`default_patience`); ``on_better`` hears of each better routing, at most once per
     chunk of iterations."""
     cur_r, cur_l = search.table(routes)
@@ -235,7 +235,7 @@ def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
     history = np.full(HISTORY, routing_cost_of(search, cur_r, cur_l, caps, weight))
     patience = patience or default_patience(search.n)
     it, last = 0, 0
-    while it - last < patience and (deadline is None or time.perf_counter() < deadline):
+    while it - last < patience and not deadline.passed():
         _, found, within = ils(search.d, search.near, cur_r, cur_l, best_r, best_l, history, it,
                                CHUNK, int(rng.integers(2**31)), search.s, caps, search.fc,
                                search.dc, search.reserve, search.reserve_weight, search.fleet,

@@ -7,8 +7,8 @@ distance cost within the fleet, and within the battery or at a cost per step ove
 the robots' batteries form a staircase: the k-th longest route (from 0) must end ``k // w``
 steps before the battery, so that at most w robots have no slack, at most w one step of it,
 and so on: each can leave the depot up to ``k // w`` steps late, and the planner's staggered
-departures (:mod:`mrta.stagger`) have the room they need where waits are allowed. The loop is
-compiled (:mod:`heuristics.granular`).
+departures (:mod:`mrta.paths.stagger`) have the room they need where waits are allowed. The loop is
+compiled (:mod:`mrta.heuristics.granular`).
 
 Measured on the split of the nearest-neighbour tour at 400 tasks (random-32-32-20): the
 previous pure-Python search, which scanned every pair of positions per move and restarted
@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from heuristics.granular import improve, nearest
+from mrta.heuristics.granular import improve, nearest
 from mrta.instance import Instance
-from mrta.routes import Routes, route_moves
+from mrta.paths.routes import Routes, route_moves
 
 NEIGHBOURS = 20  # granular neighbourhood size (HGS-CVRP's nbGranular default)
 HARD = 1e15  # the weight per step over the battery that keeps a feasible routing feasible

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from heuristics.operators import CROSSOVERS, MUTATIONS, SELECTIONS, pick
+from mrta.clock import NEVER, Deadline
 from mrta.errors import MrtaError
+from mrta.heuristics.operators import CROSSOVERS, MUTATIONS, SELECTIONS, pick
 from mrta.stop import Stop
 
 INFEASIBLE = 1e9  # added per robot beyond the fleet: such an individual is never returned
@@ -97,13 +98,13 @@ class GeneticSearch:
         return self._eval(self.rng.permutation(np.arange(1, self.n + 1)))
 
     def run(self, stop: Stop, on_generation: Callable[[int, Individual], None] | None = None,
-            deadline: float | None = None, starts: Sequence[Sequence[int]] = ()
+            deadline: Deadline = NEVER, starts: Sequence[Sequence[int]] = ()
             ) -> SearchResult:
-        """Evolve until ``stop`` says so; past ``deadline`` (a ``time.perf_counter`` value) the
-        generation under way is cut short and the search ends. ``on_generation`` sees the
-        best individual after every generation, and the first individual at once (a plan
-        early). ``starts`` are permutations put into the first population before the random
-        ones (a constructive start)."""
+        """Evolve until ``stop`` says so; past ``deadline`` the generation under way is cut
+        short and the search ends. ``on_generation`` sees the best individual after every
+        generation, and the first individual at once (a plan early). ``starts`` are
+        permutations put into the first population before the random ones (a constructive
+        start)."""
         t0 = time.perf_counter()
         stop.reset()
         p = self.params
@@ -111,7 +112,7 @@ class GeneticSearch:
             or [self._random()]
         if on_generation:
             on_generation(0, min(pop, key=_rank))
-        while len(pop) < p.population and not _past(deadline):
+        while len(pop) < p.population and not deadline.passed():
             pop.append(self._random())
         if len(pop) < p.population:  # out of time: the first generation is what there is
             pop += [pop[k % len(pop)] for k in range(p.population - len(pop))]
@@ -125,7 +126,7 @@ class GeneticSearch:
                             if (fit < INFEASIBLE).any() else float(fit.mean())))
             if on_generation:
                 on_generation(gen, best)
-            if stop(gen, best.fitness) or self.n < 2 or _past(deadline):
+            if stop(gen, best.fitness) or self.n < 2 or deadline.passed():
                 break
             gen += 1
             order = np.argsort(fit, kind="stable")
@@ -133,7 +134,7 @@ class GeneticSearch:
             parents = self.select(fit, 2 * (p.population - p.elite), self.rng)
             late = False
             for k in range(p.population - p.elite):
-                if _past(deadline):
+                if deadline.passed():
                     late = True  # fill the generation with the best of the last one
                     nxt += [pop[i] for i in order[: p.population - len(nxt)]]
                     break
@@ -177,5 +178,3 @@ def _rank(x: Individual) -> tuple[bool, float]:
     return not x.feasible, x.fitness
 
 
-def _past(deadline: float | None) -> bool:
-    return deadline is not None and time.perf_counter() > deadline

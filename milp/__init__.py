@@ -1,6 +1,6 @@
 """The exact time-expanded model of Li & Li (2017): build it (numpy/scipy), solve it (HiGHS)."""
 
-from milp.model import (
+from mrta.milp.model import (
                         ModelSize,
                         Options,
                         OutOfTime,
@@ -9,7 +9,7 @@ from milp.model import (
                         estimate,
                         robots_upper_bound,
 )
-from milp.solver import default_max_memory, extract, solve, solve_model, start_vector
+from mrta.milp.solver import default_max_memory, extract, solve, solve_model, start_vector
 
 __all__ = ["ModelSize", "Options", "OutOfTime", "TimeExpandedModel", "build",
            "default_max_memory", "estimate", "extract", "robots_upper_bound", "solve",

@@ -10,8 +10,11 @@ Variables, in this order in the column vector:
   The arcs are the same for every robot.
 - ``y[k, j, t]``: robot k starts serving task j at time t and stays until t+s (binary).
 - ``used[k]``: robot k leaves the depot (binary).
-- ``C[k, p, v, t]``: robots k < p are both in cell v at time t (continuous in [0, 1]).
-- ``S[k, p, e, t]``: robots k < p cross edge e in opposite directions between t and t+1.
+- the collision indicators of each rule the instance counts, in the order of
+  :data:`mrta.collisions.RULES`, one block per rule and robot pair (continuous in [0, 1]); the
+  rule builds its rows (:meth:`mrta.collisions.Rule.milp_rows`):
+  ``C[k, p, v, t]`` (vertex): robots k < p are both in cell v at time t;
+  ``S[k, p, e, t]`` (swap): robots k < p cross edge e in opposite directions between t and t+1.
 
 The rule variants: the moves are the grid's (``motion.corner_cutting``); under
 ``tasks.pass_through = false`` (the paper's (9) with (6)) every arrival at a task cell is that
@@ -22,13 +25,14 @@ serve there, and no robot waits in one.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse
 
+from mrta.clock import Deadline, OutOfTime, now
+from mrta.collisions import MilpRows, MilpSpace, Rule
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 
@@ -44,11 +48,11 @@ class Options:
     symmetry: robot k is used only if robot k-1 is, and task i (0-based) is served by a robot
     numbered at most i (relabel the robots by the first task they serve).
     robot_lower_bound: at least ``Instance.robots_lower_bound()`` robots are used.
-    robot_upper_bound: (in ``milp.solve``) no more robot copies than an incumbent's cost allows
+    robot_upper_bound: (in ``mrta.milp.solve``) no more robot copies than an incumbent's cost allows
     (:func:`robots_upper_bound`).
-    cutoff: (in ``milp.solve``) the objective is at most an incumbent's cost.
-    routing_bound: (in ``milp.solve``) the objective is at least the routing relaxation's
-    optimum (:mod:`mrta.routing_bound`; up to its task limit), whose tours also give an
+    cutoff: (in ``mrta.milp.solve``) the objective is at most an incumbent's cost.
+    routing_bound: (in ``mrta.milp.solve``) the objective is at least the routing relaxation's
+    optimum (:mod:`mrta.paths.routing_bound`; up to its task limit), whose tours also give an
     incumbent.
     """
 
@@ -88,6 +92,10 @@ class TimeExpandedModel:
     n_pairs_vertex: int
     n_pairs_swap: int
     swap_arcs: np.ndarray  # (edges, 2): the two opposite move arcs of each swap variable
+    # each counted rule's indicators: (first column, indicators per robot pair), pairs (k, p)
+    # k < p in lexicographic order; and what each indicator of a pair stands for
+    collision_columns: dict[str, tuple[int, int]] = field(default_factory=dict)
+    collision_variables: dict[str, np.ndarray] = field(default_factory=dict)
     build_seconds: float = 0.0
     stats: dict[str, int] = field(default_factory=dict)
 
@@ -120,11 +128,6 @@ class TimeExpandedModel:
     @property
     def nonzeros(self) -> int:
         return int(self.a_eq.nnz + self.a_ub.nnz)
-
-
-class OutOfTime(Exception):
-    """The build passed its deadline; nothing was returned (``milp.solve`` keeps its
-    incumbent)."""
 
 
 @dataclass(frozen=True)
@@ -252,6 +255,8 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
                                                     & (enter_last[dn] >= 1)).sum())
     # the arcs, counted over the cells in chunks: one (cells x slots) block at a time, so the
     # count of a 25-million-cell grid needs no array of its 200 million moves
+    rules = _priced_rules(inst)
+    count_edges = any(r.holds == "edges" for r in rules)
     ret = moves = n_edges = 0
     for lo in range(0, grid.size, ESTIMATE_CHUNK):
         cells = np.arange(lo, min(grid.size, lo + ESTIMATE_CHUNK))
@@ -264,7 +269,7 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
         ret += int(n_t[u[into]].sum())
         u, v = u[~into], v[~into]
         moves += int(_overlap(first[u], last[u], first[v] - 1, enter_last[v] - 1).sum())
-        if inst.swap_conflicts:
+        if count_edges:  # (edge, step) pairs that moves can cross both ways
             a, b = u[u < v], v[u < v]
             n_edges += int(np.maximum(0, np.minimum(enter_last[a], enter_last[b])
                                       - np.maximum(first[a], first[b])).sum())
@@ -294,13 +299,12 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
         rows += K * n_y
         nnz += K * (indeg + n_y)
     pairs = K * (K - 1) // 2
-    n_c = pairs * nodes if inst.vertex_conflicts and inst.penalty > 0 else 0
-    if n_c:
-        rows += n_c
-        nnz += pairs * (2 * (heads + s * n_y) + nodes)
-    n_s = pairs * n_edges if inst.swap_conflicts and inst.penalty > 0 else 0
-    rows += 2 * n_s
-    nnz += 6 * n_s
+    n_collide = 0  # collision indicators of every rule counted
+    for r in rules:  # one robot's occupancy: the arcs into a node, and the service stays
+        indicators, rule_rows, rule_nnz = r.milp_size(nodes, heads + s * n_y, n_edges)
+        n_collide += pairs * indicators
+        rows += pairs * rule_rows
+        nnz += pairs * rule_nnz
     if opts.symmetry and K > 1:
         rows += K - 1
         nnz += 2 * (K - 1)
@@ -308,21 +312,21 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
         rows += 1
         nnz += K
     priced = (K * (arcs - waits) if inst.distance_cost > 0 else 0) \
-        + (K if inst.fixed_cost > 0 else 0) + (n_c + n_s if inst.penalty > 0 else 0)
+        + (K if inst.fixed_cost > 0 else 0) + n_collide
     for present in (cutoff, floor):
         if present:
             rows += 1
             nnz += priced
     n_bin = K * (arcs + n_y + 1)
     return ModelSize(robots=K, horizon=H, nodes_per_robot=nodes, arcs_per_robot=arcs,
-                     services_per_robot=n_y, columns=n_bin + n_c + n_s, binaries=n_bin,
+                     services_per_robot=n_y, columns=n_bin + n_collide, binaries=n_bin,
                      rows=rows, nonzeros=nnz, dense_cells=(H + 1) * inst.grid.size)
 
 
 def build(instance: Instance, robots: int | None = None, horizon: int | None = None,
           options: Options | None = None, cutoff: float | None = None,
           floor: float | None = None, assignment: list[frozenset[int]] | None = None,
-          deadline: float | None = None,
+          deadline: Deadline | float | None = None,
           progress: Callable[[float], None] | None = None) -> TimeExpandedModel:
     """Build the time-expanded MILP of ``instance``.
 
@@ -342,13 +346,15 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         every robot is used: the sub-problem of a fixed task allocation (paths, orders and
         collisions still free). Symmetry breaking is then off.
     deadline
-        a ``time.perf_counter()`` instant: past it the build stops with :class:`OutOfTime`.
+        past it (a :class:`mrta.clock.Deadline`, or a moment on its clock) the build stops
+        with :class:`OutOfTime`.
     progress
         called with the share of the matrix built so far (0..1), for a progress bar.
 
     :func:`estimate` gives the size of the result without building it; check it first.
     """
-    t0 = time.perf_counter()
+    t0 = now()
+    clock = Deadline.of(deadline)
     inst = instance
     K, horizon, opts = _effective(inst, robots, horizon, options, assignment)
     size = estimate(inst, robots=K, horizon=horizon, options=opts,
@@ -360,7 +366,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         done[0] += nonzeros
         if progress is not None:
             progress(min(1.0, done[0] / max(1, size.nonzeros)))
-        if deadline is not None and time.perf_counter() > deadline:
+        if clock.passed():
             raise OutOfTime
 
     grid, depot, s = inst.grid, inst.depot, inst.service_time
@@ -477,23 +483,21 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         """Robot k's column of one robot's [arcs, y] column ``local``."""
         return np.where(local < n_arcs, k * n_arcs + local, K * n_arcs + k * n_y + (local - n_arcs))
 
-    # (10)-(11) vertex collisions on occupancy: C >= occ_k + occ_p - 1
-    n_c = len(pairs) * n_nodes if inst.vertex_conflicts and inst.penalty > 0 else 0
-    n_pairs_vertex = len(pairs) if n_c else 0
-    # swap collisions: S >= x_k(u->v) + x_p(v->u) - 1 for opposite moves at the same t
-    move = np.flatnonzero(arc_kind == MOVE)
-    opposite = np.zeros((0, 2), dtype=np.int64)
-    if inst.swap_conflicts and inst.penalty > 0 and pairs and len(move):
-        key = (arc_time[move] * n_cells + arc_tail[move]) * n_cells + arc_head[move]
-        rev = (arc_time[move] * n_cells + arc_head[move]) * n_cells + arc_tail[move]
-        order = np.argsort(key)
-        pos = np.minimum(np.searchsorted(key[order], rev), len(order) - 1)
-        hit = (key[order][pos] == rev) & (arc_tail[move] < arc_head[move])
-        opposite = np.stack([move[hit], move[order[pos[hit]]]], axis=1)
-    n_edges = len(opposite)
-    n_s = len(pairs) * n_edges
-    n_pairs_swap = len(pairs) if n_s else 0
-    n_cols = n_bin + n_c + n_s
+    # the collision rows: each counted rule's (mrta.collisions; (10)-(11) for vertex) over one
+    # robot's occupancy (arriving by an arc, or staying in a service begun 1..s steps before)
+    # and its moves, the same for every pair; a rule with no indicator adds nothing
+    space = MilpSpace(n_cells, n_nodes, occ_r, occ_c, arc_tail, arc_head, arc_time,
+                      np.flatnonzero(arc_kind == MOVE))
+    collide: list[tuple[Rule, MilpRows, int]] = []  # (rule, its rows, its first column)
+    first_col = n_bin
+    for r in _priced_rules(inst) if pairs else ():
+        made = r.milp_rows(space)
+        if made.per_pair:
+            collide.append((r, made, first_col))
+            first_col += len(pairs) * made.per_pair
+    n_cols = first_col
+    columns = {r.name: (col0, made.per_pair) for r, made, col0 in collide}
+    variables = {r.name: made.variables for r, made, _ in collide}
 
     class Rows:
         """A family of constraint rows, gathered block by block as CSR (small index types),
@@ -547,23 +551,14 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
                                        K * n_arcs + k * n_y + np.arange(n_y)]),
                        np.concatenate([-link.data, np.ones(n_y)]), np.zeros(n_y))
 
-    if n_c:
-        ones_occ = np.ones(len(occ_r))
+    for _, made, col0 in collide:  # x_k + x_p - z <= 1: z is 1 where both robots are there
         for q, (k, p) in enumerate(pairs):
-            ub.add(np.concatenate([occ_r, occ_r, np.arange(n_nodes)]),
-                   np.concatenate([column(k, occ_c), column(p, occ_c),
-                                   n_bin + q * n_nodes + np.arange(n_nodes)]),
-                   np.concatenate([ones_occ, ones_occ, -np.ones(n_nodes)]), np.ones(n_nodes))
-    if n_s:
-        fa, ba = opposite[:, 0], opposite[:, 1]
-        e = np.arange(n_edges)
-        for q, (k, p) in enumerate(pairs):
-            scol = n_bin + n_c + q * n_edges + e
-            for x1, x2 in ((fa, ba), (ba, fa)):
-                ub.add(np.concatenate([e, e, e]),
-                       np.concatenate([k * n_arcs + x1, p * n_arcs + x2, scol]),
-                       np.concatenate([np.ones(n_edges), np.ones(n_edges), -np.ones(n_edges)]),
-                       np.ones(n_edges))
+            z0 = col0 + q * made.per_pair
+            for b in made.blocks:
+                ub.add(np.concatenate([b.rows_k, b.rows_p, b.rows_z]),
+                       np.concatenate([column(k, b.cols_k), column(p, b.cols_p), z0 + b.z]),
+                       np.concatenate([np.ones(len(b.rows_k)), np.ones(len(b.rows_p)),
+                                       -np.ones(len(b.rows_z))]), np.ones(b.n_rows))
 
     lower = np.zeros(n_cols)
     upper = np.ones(n_cols)
@@ -608,13 +603,23 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         instance=inst, robots=K, horizon=horizon, options=opts, node_cell=node_c,
         node_time=node_t, arc_tail=arc_tail, arc_head=arc_head, arc_time=arc_time,
         arc_kind=arc_kind, y_task=y_task, y_time=y_time, c=c, a_eq=a_eq, b_eq=b_eq, a_ub=a_ub,
-        b_ub=b_ub, upper=upper, lower=lower, integer=integer, n_pairs_vertex=n_pairs_vertex,
-        n_pairs_swap=n_pairs_swap, swap_arcs=opposite.astype(np.int64).reshape(-1, 2))
-    model.build_seconds = time.perf_counter() - t0
+        b_ub=b_ub, upper=upper, lower=lower, integer=integer,
+        # the two rules' blocks by name, for milp/solver.py's start vector
+        n_pairs_vertex=len(pairs) if "vertex" in columns else 0,
+        n_pairs_swap=len(pairs) if "swap" in columns else 0,
+        swap_arcs=variables.get("swap", np.zeros((0, 2), dtype=np.int64)).reshape(-1, 2),
+        collision_columns=columns, collision_variables=variables)
+    model.build_seconds = now() - t0
     model.stats = {"variables": n_cols, "binaries": n_bin,
                    "constraints": a_eq.shape[0] + a_ub.shape[0], "nonzeros": model.nonzeros,
                    "nodes_per_robot": n_nodes, "arcs_per_robot": n_arcs, "robots": K}
     return model
+
+
+def _priced_rules(inst: Instance) -> tuple[Rule, ...]:
+    """The collision rules that get indicators and rows: those counted, if they cost
+    anything (with no penalty a collision changes nothing, so the model leaves them out)."""
+    return inst.collision_rules if inst.penalty > 0 else ()
 
 
 def robots_upper_bound(instance: Instance, incumbent_cost: float) -> int:

@@ -21,7 +21,6 @@ import contextlib
 import dataclasses
 import os
 import sys
-import time
 import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -29,25 +28,25 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 
-from milp.model import (
+from mrta.clock import Budget, Deadline, OutOfTime, now
+from mrta.collisions import positions
+from mrta.errors import MrtaError
+from mrta.instance import Instance
+from mrta.milp.model import (
     DEPART,
     RETURN,
     ModelSize,
     Options,
-    OutOfTime,
     TimeExpandedModel,
     build,
     estimate,
     robots_upper_bound,
 )
-from mrta.collisions import positions
-from mrta.errors import MrtaError
-from mrta.instance import Instance
-from mrta.planner import planned_solution
+from mrta.paths.planner import planned_solution
+from mrta.paths.routes import nearest_neighbour_routes
+from mrta.paths.routing_bound import MAX_TASKS, routing_optimum, simple_bound
 from mrta.progress import OnProgress, Progress
-from mrta.routes import nearest_neighbour_routes
-from mrta.routing_bound import MAX_TASKS, routing_optimum, simple_bound
-from mrta.solution import Route, Solution, Status
+from mrta.solution import Route, Solution, Status, tol
 from mrta.validate import certify, validate
 
 DEFAULT_TIME_LIMIT = 60.0
@@ -105,13 +104,13 @@ def solve(instance: Instance, *, seed: int | None = None,
         :func:`default_max_memory`). A larger model is refused before it is built, with an
         :class:`~mrta.errors.MrtaError` naming the estimate (:func:`milp.model.estimate`).
     options, prune, symmetry, robot_lower_bound, robot_upper_bound, cutoff, routing_bound
-        the model's switches (:class:`milp.Options`); a keyword given (not None) overrides
+        the model's switches (:class:`mrta.milp.Options`); a keyword given (not None) overrides
         ``options``. All off is the paper's bare model.
     seed
         ignored: the MILP is deterministic (accepted so every method is called alike).
     """
     del seed
-    t0 = time.perf_counter()
+    budget = Budget.starting_now(time_limit)
     inst = instance
     opts = dataclasses.replace(options or Options(), **{k: v for k, v in {
         "prune": prune, "symmetry": symmetry, "robot_lower_bound": robot_lower_bound,
@@ -129,8 +128,8 @@ def solve(instance: Instance, *, seed: int | None = None,
     limit_gb = default_max_memory() if max_memory is None else float(max_memory)
     if not limit_gb > 0:
         raise MrtaError(f"max_memory must be a positive number of GB, got {max_memory!r}")
-    deadline = None if time_limit is None else t0 + float(time_limit)
-    run = _Run(inst, t0, on_progress, gap)
+    deadline = budget.deadline
+    run = _Run(inst, budget.start, on_progress, gap)
     run.stats.update(backend=backend, max_memory_gb=round(limit_gb, 2))
     if warm_start is not None:
         report = validate(inst, warm_start)
@@ -151,7 +150,7 @@ def solve(instance: Instance, *, seed: int | None = None,
             relaxed = routing_optimum(inst, deadline=deadline)
         except ValueError:  # no tours within battery and fleet: HiGHS will prove infeasibility
             relaxed = None
-        except TimeoutError:  # the time limit ends the run below
+        except OutOfTime:  # the time limit ends the run below
             relaxed = None
         if relaxed is not None:
             floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs
@@ -160,11 +159,11 @@ def solve(instance: Instance, *, seed: int | None = None,
         run.offer(certify(inst, dataclasses.replace(warm_start, objective=None)))
     run.stats["routing_bound"] = floor
     run.stats["incumbent"] = run.cost
-    if floor is not None and run.cost is not None and run.cost <= floor + _tol(floor):
+    if floor is not None and run.cost is not None and run.cost <= floor + tol(floor):
         run.stats["message"] = ("the incumbent meets the routing relaxation's optimum: "
                                 "optimal before HiGHS starts")
         return run.result(floor, solver_bound=None, floor=floor)
-    if run.out_of_time(deadline):
+    if deadline.passed():
         return run.give_up("the time limit ran out while looking for an incumbent", floor)
 
     cost = run.cost
@@ -181,7 +180,7 @@ def solve(instance: Instance, *, seed: int | None = None,
     strict = backend == "cvxpy"
     cut = None
     if cost is not None and opts.cutoff:
-        cut = cost * (1 - gap) if strict else cost + 1e-6 * max(1.0, abs(cost))
+        cut = cost * (1 - gap) if strict else cost + tol(cost)
     size = estimate(inst, robots=robots, options=opts, cutoff=cut is not None,
                     floor=floor is not None)
     run.stats["estimate"] = {"columns": size.columns, "nonzeros": size.nonzeros,
@@ -190,9 +189,9 @@ def solve(instance: Instance, *, seed: int | None = None,
                              "seconds": round(size.prepare_seconds(backend)
                                               + size.overrun_seconds(backend), 2)}
     _refuse_if_too_large(size, backend, limit_gb)
-    left = None if deadline is None else deadline - time.perf_counter()
+    left = deadline.left()
     need = size.prepare_seconds(backend) + size.overrun_seconds(backend) + HEADROOM_S
-    if left is not None and need > left:
+    if need > left:
         return run.give_up(f"the model ({size.columns:,} columns, {size.nonzeros:,} nonzeros) "
                            f"would take about {need:.0f} s to build and start in HiGHS, more "
                            f"than the {max(left, 0):.1f} s left of the time limit; HiGHS was "
@@ -200,7 +199,7 @@ def solve(instance: Instance, *, seed: int | None = None,
     try:
         with _build_bar(size) as bar:
             model = build(inst, robots=robots, options=opts, cutoff=cut, floor=floor,
-                          deadline=deadline, progress=bar)
+                          deadline=deadline.at, progress=bar)
     except OutOfTime:
         return run.give_up("the time limit ran out while building the model; HiGHS was not "
                            "run (a longer --time-limit, or --method exact)", floor)
@@ -209,8 +208,8 @@ def solve(instance: Instance, *, seed: int | None = None,
             and run.best.robots_used <= model.robots:
         start = start_vector(model, run.best)
     # HiGHS runs past its limit: stop its clock that much before the deadline
-    highs_deadline = None if deadline is None or time_limit is None else (
-        deadline - size.overrun_seconds(backend) - min(ROOT_OVERRUN_S, 0.1 * time_limit))
+    highs_deadline = deadline if deadline.at is None or time_limit is None else Deadline(
+        deadline.at - size.overrun_seconds(backend) - min(ROOT_OVERRUN_S, 0.1 * time_limit))
     raw = solve_model(model, backend=backend, deadline=highs_deadline, gap=gap,
                       threads=threads, log=log, start=start)
     run.stats.update({"build_s": round(model.build_seconds, 4), **model.stats,
@@ -222,10 +221,10 @@ def solve(instance: Instance, *, seed: int | None = None,
         found = certify(inst, Solution(inst.name, "milp", Status.FEASIBLE,
                                        routes=extract(model, x)))
         claimed, checked = float(model.c @ x), float(found.objective or 0)
-        if claimed < checked - _tol(checked):
-            raise RuntimeError(f"milp: the model's objective {claimed:g} is below the "
+        if claimed < checked - tol(checked):
+            raise RuntimeError(f"mrta.milp: the model's objective {claimed:g} is below the "
                                f"validated cost {checked:g} of the same plan")
-        if claimed > checked + _tol(checked):
+        if claimed > checked + tol(checked):
             # a time-limited incumbent with collision indicators left at 1 that no collision
             # needs: the plan is worth its validated cost, HiGHS' bound still holds
             run.stats["model_objective"] = claimed
@@ -238,7 +237,7 @@ def solve(instance: Instance, *, seed: int | None = None,
     if status == Status.INFEASIBLE:
         if cut is None:
             if run.best is not None:
-                raise RuntimeError("milp: HiGHS proved the model infeasible, but a validated "
+                raise RuntimeError("mrta.milp: HiGHS proved the model infeasible, but a validated "
                                    "plan exists: the model misses a feasible plan")
             return run.infeasible()
         dual = cut  # nothing in the model at or below the cutoff
@@ -255,10 +254,6 @@ def solve(instance: Instance, *, seed: int | None = None,
 def _constant(sol: Solution) -> Callable[[], Solution]:
     """``Progress.plan`` for a plan already validated."""
     return lambda: sol
-
-
-def _tol(x: float | None) -> float:
-    return 1e-6 * max(1.0, abs(x or 0.0))
 
 
 def _refuse_if_too_large(size: ModelSize, backend: str, limit_gb: float) -> None:
@@ -278,7 +273,7 @@ def _build_bar(size: ModelSize) -> Iterator[Callable[[float], None]]:
     """A progress bar on stderr for builds that take more than a second (not when piped)."""
     from tqdm import tqdm
 
-    bar = tqdm(total=1000, desc=f"milp: building {size.columns:,} columns", unit="‰",
+    bar = tqdm(total=1000, desc=f"mrta.milp: building {size.columns:,} columns", unit="‰",
                delay=1.0, leave=False, file=sys.stderr, disable=None)
 
     def update(share: float) -> None:
@@ -316,10 +311,6 @@ class _Run:
                                       robots=sol.robots_used, collisions=sol.collisions,
                                       plan=_constant(sol)))
 
-    @staticmethod
-    def out_of_time(deadline: float | None) -> bool:
-        return deadline is not None and time.perf_counter() >= deadline
-
     def give_up(self, message: str, floor: float | None) -> Solution:
         """HiGHS does not run: the incumbent (if any) with the bounds known without it."""
         self.stats["message"] = message
@@ -327,17 +318,17 @@ class _Run:
 
     def infeasible(self) -> Solution:
         return Solution(self.inst.name, "milp", Status.INFEASIBLE,
-                        runtime_s=time.perf_counter() - self.t0, stats=self.stats)
+                        runtime_s=now() - self.t0, stats=self.stats)
 
     def result(self, proven: float | None, *, solver_bound: float | None,
                floor: float | None, error: bool = False) -> Solution:
         """The best plan with the best bound: the solver's, the routing relaxation's, or the
-        simple count (:func:`mrta.routing_bound.simple_bound`); ``optimal`` when it meets the
+        simple count (:func:`mrta.paths.routing_bound.simple_bound`); ``optimal`` when it meets the
         plan's cost within the gap, with the argument that proves it."""
         bounds = [b for b in (proven, solver_bound, floor, simple_bound(self.inst))
                   if b is not None and np.isfinite(b)]
         bound = max(bounds)
-        runtime = time.perf_counter() - self.t0
+        runtime = now() - self.t0
         if self.best is None:
             status = Status.ERROR if error else Status.NO_SOLUTION
             return Solution(self.inst.name, "milp", status, bound=bound, runtime_s=runtime,
@@ -347,32 +338,34 @@ class _Run:
         sol.bound, sol.runtime_s, sol.stats = bound, runtime, self.stats
         if cost - bound <= self.gap * max(1.0, abs(cost)) + 1e-9:
             sol.status = Status.OPTIMAL
-            by_floor = floor is not None and cost <= floor + _tol(floor)
+            by_floor = floor is not None and cost <= floor + tol(floor)
             sol.proof = "routing bound" if by_floor else "solver"
         return sol
 
 
 def solve_model(model: TimeExpandedModel, *, backend: str = "cvxpy",
-                time_limit: float | None = None, deadline: float | None = None,
+                time_limit: float | None = None, deadline: Deadline | float | None = None,
                 gap: float = 1e-6, threads: int | None = None, log: bool = False,
                 start: np.ndarray | None = None) -> dict[str, Any]:
     """Solve a built model; returns status, x (or None), HiGHS' bound and timing figures.
 
     HiGHS gets at most ``time_limit`` seconds, and stops by ``deadline`` (a
-    ``time.perf_counter()`` instant) whatever its limit: the time of passing the model to it
-    (cvxpy's compile, highspy's copy) counts. ``out_of_time`` is set when that alone used it up.
+    :class:`mrta.clock.Deadline`, or a moment on its clock) whatever its limit: the time of
+    passing the model to it (cvxpy's compile, highspy's copy) counts. ``out_of_time`` is set
+    when that alone used it up.
     """
+    clock = Deadline.of(deadline)
     with quiet(not log):
         if backend == "cvxpy":
-            return _solve_cvxpy(model, time_limit, deadline, gap, threads, log)
-        return _solve_highspy(model, time_limit, deadline, gap, threads, log, start)
+            return _solve_cvxpy(model, time_limit, clock, gap, threads, log)
+        return _solve_highspy(model, time_limit, clock, gap, threads, log, start)
 
 
-def _highs_limit(time_limit: float | None, deadline: float | None) -> float | None:
+def _highs_limit(time_limit: float | None, deadline: Deadline) -> float | None:
     """HiGHS' own time limit: the smaller of the limit and what is left before the deadline."""
     limits = [] if time_limit is None else [float(time_limit)]
-    if deadline is not None:
-        limits.append(deadline - time.perf_counter() - HEADROOM_S)
+    if deadline.at is not None:
+        limits.append(deadline.left() - HEADROOM_S)
     return min(limits) if limits else None
 
 
@@ -402,11 +395,11 @@ def routing_incumbent(instance: Instance) -> Solution | None:
     return planned_solution(instance, routes, "incumbent")
 
 
-def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: float | None,
+def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: Deadline,
                  gap: float, threads: int | None, log: bool) -> dict[str, Any]:
     import cvxpy as cp
 
-    t0 = time.perf_counter()
+    t0 = now()
     n_bin, n = model.n_binary, model.n_columns
     # the binaries come first in the column vector; bounds (symmetry fixes some to 0 or 1, the
     # collision indicators lie in [0, 1]) are column bounds, not rows
@@ -422,7 +415,7 @@ def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: f
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "may be inaccurate": mapped below
             data, chain, inverse = prob.get_problem_data(cp.HIGHS, verbose=log)
-            compile_s = time.perf_counter() - t0
+            compile_s = now() - t0
             limit = _highs_limit(time_limit, deadline)
             if limit is not None and limit <= 0:
                 return {"status": Status.NO_SOLUTION, "x": None, "bound": None,
@@ -433,9 +426,9 @@ def _solve_cvxpy(model: TimeExpandedModel, time_limit: float | None, deadline: f
                 opts["presolve_rule_off"] = CLOCKLESS_PRESOLVE
             if threads is not None:
                 opts["threads"] = int(threads)
-            t1 = time.perf_counter()
+            t1 = now()
             raw = chain.solve_via_data(prob, data, False, log, opts)
-            solve_s = time.perf_counter() - t1
+            solve_s = now() - t1
             del data
             prob.unpack_results(raw, chain, inverse)
     except cp.error.SolverError as exc:
@@ -476,12 +469,12 @@ def _bound(info: Any, status: Status, value: float | None) -> float | None:
     return float(dual)
 
 
-def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline: float | None,
+def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline: Deadline,
                    gap: float, threads: int | None, log: bool,
                    start: np.ndarray | None) -> dict[str, Any]:
     import highspy
 
-    t0 = time.perf_counter()
+    t0 = now()
     h = highspy.Highs()
     h.setOptionValue("output_flag", bool(log))
     h.setOptionValue("mip_rel_gap", gap)
@@ -508,7 +501,7 @@ def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline:
     if start is not None:
         idx = np.arange(n, dtype=np.int32)
         h.setSolution(n, idx, np.asarray(start, dtype=np.float64))
-    compile_s = time.perf_counter() - t0
+    compile_s = now() - t0
     limit = _highs_limit(time_limit, deadline)
     if limit is not None and limit <= 0:
         return {"status": Status.NO_SOLUTION, "x": None, "bound": None, "out_of_time": True,
@@ -516,9 +509,9 @@ def _solve_highspy(model: TimeExpandedModel, time_limit: float | None, deadline:
     if limit is not None:
         h.setOptionValue("time_limit", limit)
         h.setOptionValue("presolve_rule_off", CLOCKLESS_PRESOLVE)
-    t1 = time.perf_counter()
+    t1 = now()
     h.run()
-    solve_s = time.perf_counter() - t1
+    solve_s = now() - t1
     ms = h.getModelStatus()
     info = h.getInfo()
     has_primal = int(info.primal_solution_status) == 2

@@ -1,8 +1,13 @@
 """mrta: multi-robot task allocation and path planning on warehouse grids (Li & Li 2017).
 
-The core: instances, the grid and its shortest paths, solutions, the validator, and the one-call
-API :func:`solve`. Solvers live in the ``milp``, ``heuristics``, ``exact`` and ``peers``
-packages and are looked up by name (:mod:`mrta.methods`), loaded only when first used.
+The model sits in this package's own modules (instances, the grid and its shortest paths,
+solutions, collision rules, the validator, the method registry, the clock); above it come
+``mrta.paths`` (routes, the routing bound, the space-time planner), the solvers ``mrta.milp``,
+``mrta.heuristics``, ``mrta.exact`` and ``mrta.peers`` (looked up by name in
+:mod:`mrta.methods` and loaded only when first used), then ``mrta.study`` (sweeps, tables,
+statistics, plots) and ``mrta.show`` (timelines, drawings, animations), and the command line
+``mrta.cli`` on top. This module is the one-call API: :func:`solve`, :func:`compare`,
+:func:`read_instance`, :func:`validate`.
 """
 
 from __future__ import annotations
@@ -38,9 +43,9 @@ def solve(instance: Instance | str | Path, method: str | None = None, *, seed: i
 
 def compare(instances: list[str | Path], methods: list[str], seeds: list[int], out: str | Path,
             **kwargs: Any) -> Path:
-    """Run a sweep into the CSV ``out`` (see :func:`mrta.harness.compare`); returns the path of
-    the summary CSV."""
-    from mrta import harness
+    """Run a sweep into the CSV ``out`` (see :func:`mrta.study.harness.compare`); returns the
+    path of the summary CSV."""
+    from mrta.study import harness
 
     return harness.compare(instances, methods, seeds, out, **kwargs)
 

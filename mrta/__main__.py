@@ -2,6 +2,6 @@
 
 import sys
 
-from mrta.cli import main
+from mrta.cli.main import main
 
 sys.exit(main())

@@ -21,11 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from mrta.collisions import CONFLICT_KINDS, PAPER_CONFLICTS, Rule, rules_of
 from mrta.errors import MAX_COST, MAX_STEPS, InstanceError, read_input, show
 from mrta.grid import UNREACHABLE, Grid, ShortestPaths, shortest_paths
 from mrta.movingai import check_size, free_mask, read_map
-
-CONFLICT_KINDS = ("vertex", "swap")
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,7 +49,7 @@ class Instance:
     fixed_cost: float = 60.0
     distance_cost: float = 2.0
     allow_wait: bool = False
-    conflicts: tuple[str, ...] = ("vertex",)
+    conflicts: tuple[str, ...] = PAPER_CONFLICTS  # names of mrta.collisions.RULES
     penalty: float = 0.6
     # the rule variants (SPEC §2): SPEC's rules by default; the paper's are (true, false)
     corner_cutting: bool = False  # a diagonal needs only its target cell free
@@ -109,12 +108,9 @@ class Instance:
         return sp
 
     @property
-    def swap_conflicts(self) -> bool:
-        return "swap" in self.conflicts
-
-    @property
-    def vertex_conflicts(self) -> bool:
-        return "vertex" in self.conflicts
+    def collision_rules(self) -> tuple[Rule, ...]:
+        """The collision rules counted (:mod:`mrta.collisions`), in the registry's order."""
+        return rules_of(self.conflicts)
 
     def serial(self, cell: int) -> int:
         """The paper's serial number of a 0-based cell."""

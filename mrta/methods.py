@@ -21,14 +21,15 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import math
-import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from mrta.clock import now
 from mrta.errors import MrtaError
 from mrta.instance import Instance
-from mrta.solution import Solution
+from mrta.solution import Solution, Status, tol
+from mrta.validate import certify
 
 SolveFn = Callable[..., Solution]
 
@@ -212,10 +213,31 @@ class Method:
             time_limit = self.default_time_limit
         if self.progress and on_progress is not None:
             checked["on_progress"] = on_progress
-        t0 = time.perf_counter()
+        t0 = now()
         sol = fn(instance, seed=seed, time_limit=time_limit, **checked)
         if sol.runtime_s is None:
-            sol.runtime_s = time.perf_counter() - t0
+            sol.runtime_s = now() - t0
+        return self.certified(instance, sol)
+
+    def certified(self, instance: Instance, sol: Solution) -> Solution:
+        """The solver's answer with its figures recomputed by the validator and its claims
+        checked, whatever the solver did itself: a plan that breaks a rule, a bound above the
+        plan's cost, or ``optimal`` without a proof that meets the bound is a bug in the
+        solver, raised here so that it never reaches a file or a table. (An ``optimal`` bound
+        may sit below the cost by the solver's own gap option: SPEC's "within the solver's gap
+        tolerance".)"""
+        if not sol.method:
+            sol.method = self.name
+        if not sol.status.has_solution:
+            return sol
+        certify(instance, sol)
+        cost = float(sol.objective or 0)
+        if sol.bound is not None and sol.bound > cost + tol(cost):
+            raise RuntimeError(f"{self.name} claims the bound {sol.bound:g} above its plan's "
+                               f"cost {cost:g}")
+        if sol.status == Status.OPTIMAL and (sol.proof is None or sol.bound is None):
+            raise RuntimeError(f"{self.name} claims optimal without naming its proof and bound "
+                               f"(bound {sol.bound}, proof {sol.proof})")
         return sol
 
 
@@ -279,7 +301,7 @@ def _read_warm_start(path: Any) -> Solution:
 def _ga_options(population: int, generations: int, mutation: str, mutation_rate: float,
                 elite: int, generations_help: str = "generations at most (the time limit may "
                 "end the search first)") -> tuple[Option, ...]:
-    """The options both genetic algorithms share (heuristics.search.GAParams), with the
+    """The options both genetic algorithms share (mrta.heuristics.search.GAParams), with the
     method's own defaults."""
     return (
         Option("population", int, population, "population size", positive, metavar="P"),
@@ -304,7 +326,7 @@ _THREADS = Option("threads", int, None, "HiGHS threads (default: HiGHS' own choi
 _LOG = Option("log", bool, False, "print HiGHS' log")
 
 register(Method(
-    "hga", "heuristics.hga:solve",
+    "hga", "mrta.heuristics.hga:solve",
     "hybrid GA: optimal split, local search, then iterated local search, collision-aware paths "
     "(default)",
     deterministic=False, default_time_limit=60.0, progress=True, progress_unit="gen",
@@ -326,13 +348,13 @@ register(Method(
              Option("candidates", int, 5, "best routings given collision-aware paths at the "
                     "end", positive, metavar="C"))))
 register(Method(
-    "ga", "heuristics.ga:solve",
+    "ga", "mrta.heuristics.ga:solve",
     "the paper's GA with collision detection (greedy cut, shortest legs, penalty)",
     deterministic=False, progress=True, progress_unit="gen", claims="feasible",
     budget="its generations (the paper's 100)",
     options=_ga_options(50, 100, "swap", 0.2, 1)))
 register(Method(
-    "milp", "milp:solve",
+    "milp", "mrta.milp:solve",
     "the paper's integer programme (1)-(15), time-expanded, solved by HiGHS",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
     claims="optimal (proof: solver or routing bound), else feasible with a bound", proves=True,
@@ -359,7 +381,7 @@ register(Method(
                "(up to 16 tasks); its tours are an incumbent"),
     )))
 register(Method(
-    "exact", "exact:solve",
+    "exact", "mrta.exact:solve",
     "decomposition: routing relaxation (subset master up to 16 tasks, branch-and-price "
     "beyond), collisions settled by conflict-based search or a restricted MILP, no-good cuts",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
@@ -368,13 +390,13 @@ register(Method(
              Option("bound_only", bool, False, "only the proven lower bound (the gap "
                     "denominator for sweeps), no plan search beyond what the bound needs"))))
 register(Method(
-    "pyvrp", "peers.pyvrp_peer:solve",
+    "pyvrp", "mrta.peers.pyvrp_peer:solve",
     "peer: PyVRP (iterated local search, 0.14) on the routing relaxation, then mrta's "
     "collision-aware planner",
     deterministic=False, default_time_limit=10.0, progress=True, requires=("pyvrp",),
     extra="peers", claims="feasible"))
 register(Method(
-    "ortools", "peers.ortools_peer:solve",
+    "ortools", "mrta.peers.ortools_peer:solve",
     "peer: OR-Tools routing (guided local search) on the routing relaxation, then mrta's "
     "collision-aware planner",
     deterministic=True, default_time_limit=10.0, progress=True, requires=("ortools",),

@@ -14,6 +14,21 @@ from typing import Any
 
 from mrta.errors import MAX_CELLS, SolutionError, display_path, read_input, show
 
+# Costs are compared with one relative tolerance everywhere (the validator's claimed cost, a
+# plan meeting a bound, an optimum hit in a table, a tie between two methods): two costs within
+# TOL * max(1, |c|) of each other are the same cost.
+TOL = 1e-6
+
+
+def tol(cost: float) -> float:
+    """The absolute tolerance at ``cost``: ``TOL * max(1, |cost|)``."""
+    return TOL * max(1.0, abs(cost))
+
+
+def at_most(cost: float, bound: float) -> bool:
+    """``cost <= bound`` up to the tolerance (e.g. a plan that meets a lower bound)."""
+    return cost <= bound + tol(bound)
+
 
 class Status(enum.StrEnum):
     """What a solver can say of its answer, whatever solver it is."""
@@ -27,6 +42,10 @@ class Status(enum.StrEnum):
     @property
     def has_solution(self) -> bool:
         return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+
+# The statuses that carry a checked plan, as result tables write them.
+SOLVED = tuple(str(s) for s in Status if s.has_solution)
 
 
 @dataclass(frozen=True, slots=True)

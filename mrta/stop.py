@@ -6,8 +6,9 @@ far, and answers whether to stop.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
+
+from mrta.clock import now
 
 
 class Stop:
@@ -53,13 +54,13 @@ class MaxRuntime(Stop):
     _start: float = field(default=0.0, repr=False)
 
     def reset(self) -> None:
-        self._start = time.perf_counter()
+        self._start = now()
 
     def __call__(self, generation: int, best: float) -> bool:
-        return time.perf_counter() - self._start >= self.seconds
+        return now() - self._start >= self.seconds
 
     def remaining(self) -> float:
-        return self.seconds - (time.perf_counter() - self._start)
+        return self.seconds - (now() - self._start)
 
 
 @dataclass

@@ -8,12 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrta.collisions import count_path_collisions
+from mrta.collisions import count_paths_by_rule
 from mrta.errors import show
 from mrta.instance import Instance
-from mrta.solution import Route, Solution
-
-TOLERANCE = 1e-6
+from mrta.solution import Route, Solution, tol
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,13 +31,16 @@ class Violation:
 
 @dataclass(frozen=True, slots=True)
 class Report:
-    """What the validator recomputed, and every violation it found."""
+    """What the validator recomputed, and every violation it found.
+
+    ``by_rule`` holds the collisions of each rule of :data:`mrta.collisions.RULES` (0 for a
+    rule the instance does not count), in the registry's order.
+    """
 
     robots_used: int
     distance: int
     waits: int
-    vertex_collisions: int
-    swap_collisions: int
+    by_rule: dict[str, int] = field(hash=False)
     cost: float
     return_times: tuple[int, ...]
     violations: tuple[Violation, ...] = field(default=())
@@ -50,7 +51,15 @@ class Report:
 
     @property
     def collisions(self) -> int:
-        return self.vertex_collisions + self.swap_collisions
+        return sum(self.by_rule.values())
+
+    @property
+    def vertex_collisions(self) -> int:
+        return self.by_rule.get("vertex", 0)
+
+    @property
+    def swap_collisions(self) -> int:
+        return self.by_rule.get("swap", 0)
 
     @property
     def collision_free(self) -> bool:
@@ -97,13 +106,13 @@ def validate(instance: Instance, solution: Solution) -> Report:
         elif served[cell] > 1:
             violations.append(Violation("duplicate_task",
                                         f"task {cell + 1} is served {served[cell]} times"))
-    vertex, swap = count_path_collisions(on_grid, instance.depot, instance.conflicts)
+    by_rule = count_paths_by_rule(on_grid, instance.depot, instance.conflicts)
+    collisions = sum(by_rule.values())
     cost = (instance.fixed_cost * used + instance.distance_cost * distance
-            + instance.penalty * (vertex + swap))
-    _check_claims(solution, used, distance, vertex + swap, cost, violations)
-    return Report(robots_used=used, distance=distance, waits=waits, vertex_collisions=vertex,
-                  swap_collisions=swap, cost=cost, return_times=tuple(returns),
-                  violations=tuple(violations))
+            + instance.penalty * collisions)
+    _check_claims(solution, used, distance, collisions, cost, violations)
+    return Report(robots_used=used, distance=distance, waits=waits, by_rule=by_rule, cost=cost,
+                  return_times=tuple(returns), violations=tuple(violations))
 
 
 def _check_route(inst: Instance, route: Route, k: int,
@@ -205,7 +214,7 @@ def _check_route(inst: Instance, route: Route, k: int,
 
 def _check_claims(sol: Solution, used: int, distance: int, collisions: int, cost: float,
                   out: list[Violation]) -> None:
-    if sol.objective is not None and abs(sol.objective - cost) > TOLERANCE * max(1.0, abs(cost)):
+    if sol.objective is not None and abs(sol.objective - cost) > tol(cost):
         out.append(Violation("objective", f"claims objective {sol.objective:g} but the paths "
                              f"cost {cost:g}"))
     for kind, claimed, actual in (("robots_used", sol.robots_used, used),

@@ -12,7 +12,7 @@ options"; the method docstrings of ``ortools/constraint_solver/pywrapcp.py`` of 
 - the battery: ``AddDimension(steps, slack_max=0, capacity=battery,
   fix_start_cumul_to_zero=True)`` over the transit "moves of the arc plus the service at its
   tail", so a route's cumul at its end is its moves plus its service steps, as
-  :func:`mrta.routes.route_time` counts them;
+  :func:`mrta.paths.routes.route_time` counts them;
 - an arc that does not exist is removed from the domain of its tail's ``NextVar``;
 - the search: first solution by ``PATH_CHEAPEST_ARC``, then ``GUIDED_LOCAL_SEARCH`` until
   ``time_limit`` (the routing share of the budget); ``AddAtSolutionCallback`` is called at
@@ -24,16 +24,16 @@ guided local search still varies from run to run with the machine's speed.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from mrta.clock import Budget
 from mrta.instance import Instance
+from mrta.peers.relaxation import Relaxation, Reporter, Routing, routing_end, solve_relaxation
 from mrta.progress import OnProgress
 from mrta.solution import Solution
-from peers.relaxation import Budget, Relaxation, Reporter, Routing, solve_relaxation
 
 
 def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
@@ -90,7 +90,7 @@ def _search(relax: Relaxation, budget: Budget, report: Reporter, seed: int) -> R
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = (
         routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH)
-    left = budget.routing_deadline - time.perf_counter()
+    left = routing_end(budget).left()
     params.time_limit.FromMilliseconds(max(1, int(left * 1000)))
     assignment = model.SolveWithParameters(params)
     solver = model.solver()

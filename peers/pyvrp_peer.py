@@ -18,21 +18,21 @@ hybrid genetic search). What this adapter relies on, read in the installed packa
   ``on_start(ils)`` and ``on_best(best)`` (a new best is always feasible).
 - ``pyvrp/Result.py``: ``Result.best``, ``cost()`` (inf when infeasible), ``num_iterations``,
   ``runtime``; ``pyvrp/Model.py`` and ``pyvrp/constants.py``: a missing edge is given the
-  large ``MAX_VALUE`` (2**44); ours get ``mrta.export.ABSENT_ARC`` (2**42), more than any
+  large ``MAX_VALUE`` (2**44); ours get ``mrta.paths.costs.ABSENT_ARC`` (2**42), more than any
   battery, so a route over one is never feasible.
 """
 
 from __future__ import annotations
 
-import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mrta.clock import Budget
 from mrta.instance import Instance
+from mrta.peers.relaxation import Relaxation, Reporter, Routing, routing_end, solve_relaxation
 from mrta.progress import OnProgress
 from mrta.solution import Solution
-from peers.relaxation import Budget, Relaxation, Reporter, Routing, solve_relaxation
 
 if TYPE_CHECKING:
     import pyvrp
@@ -85,7 +85,7 @@ def _search(relax: Relaxation, budget: Budget, report: Reporter, seed: int) -> R
         if state["first"] is None and best_cost < INT64_MAX:
             state["first"] = budget.elapsed()
         state["iterations"] += 1
-        return time.perf_counter() >= budget.routing_deadline
+        return routing_end(budget).passed()
 
     class Watch(IteratedLocalSearchCallbacks):
         def on_start(self, ils: Any) -> None:

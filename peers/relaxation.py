@@ -5,11 +5,11 @@ A peer is one function that searches the relaxation (:class:`Relaxation`) until 
 and returns its best routing (:class:`Routing`); :func:`solve_relaxation` does the rest, the
 same way for every peer:
 
-1. the budget: the routing search may run until ``ROUTING_SHARE`` of ``time_limit`` (counted
-   from the call, so building the model counts); the paths get the rest;
+1. the budget: the routing search may run until ``mrta.clock.ROUTING_END`` of ``time_limit``
+   (counted from the call, so building the model counts); the paths get the rest;
 2. the routes' cell paths: shortest legs first (checked by the validator: a plan exists from
    here on), then the robots in collision, most collisions first, are re-planned one at a
-   time against all the others by the core's :func:`mrta.planner.planned_solution` (which
+   time against all the others by the core's :func:`mrta.paths.planner.planned_solution` (which
    first staggers departures where waits are allowed), until none
    collides or the deadline comes (a re-planning is started only when the previous one's
    duration still fits);
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -30,17 +29,17 @@ from typing import Any
 
 import numpy as np
 
+from mrta.clock import ROUTING_END, Budget, Deadline, now
 from mrta.errors import MrtaError
-from mrta.export import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.instance import Instance
-from mrta.planner import planned_solution
+from mrta.paths.costs import IntegerCosts, absent_arcs, arc_lengths, integer_costs
+from mrta.paths.planner import planned_solution
+from mrta.paths.routes import PathBook
 from mrta.progress import OnProgress, Progress
-from mrta.routes import PathBook
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
 DEFAULT_TIME_LIMIT = 10.0  # seconds, when the caller gives none
-ROUTING_SHARE = 0.75  # of the budget for the routing search; the paths get the rest
 
 
 def require(module: str, method: str) -> ModuleType:
@@ -58,7 +57,7 @@ class Relaxation:
 
     ``lengths[i, j]`` is the moves from node i to node j (``ABSENT_ARC`` where ``absent``);
     a route takes its moves plus ``service`` per task and at most ``battery`` steps
-    (:func:`mrta.routes.route_time`); a used route costs ``costs.fixed`` plus
+    (:func:`mrta.paths.routes.route_time`); a used route costs ``costs.fixed`` plus
     ``costs.distance`` per move, in units of ``1 / costs.scale``.
     """
 
@@ -97,23 +96,9 @@ class Routing:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class Budget:
-    """The wall-clock budget of one call, from ``start`` (``time.perf_counter()``)."""
-
-    start: float
-    limit: float
-
-    @property
-    def routing_deadline(self) -> float:
-        return self.start + ROUTING_SHARE * self.limit
-
-    @property
-    def deadline(self) -> float:
-        return self.start + self.limit
-
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
+def routing_end(budget: Budget) -> Deadline:
+    """When a peer's routing search must be done: the paths get the rest of the budget."""
+    return budget.share(ROUTING_END)
 
 
 Search = Callable[[Relaxation, Budget, "Reporter", int], Routing]
@@ -163,7 +148,7 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
 
     ``needs`` is the solver's module, imported (or refused, naming the extra) inside the budget.
     """
-    budget = Budget(time.perf_counter(), check_budget(time_limit))
+    budget = Budget.starting_now(check_budget(time_limit))
     require(needs, method)
     relax = Relaxation.of(instance)
     book = PathBook(instance)
@@ -189,11 +174,11 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
         on_progress(Progress(int(stats.get("iterations", 0)), legs.objective,
                              robots=legs.robots_used, collisions=legs.collisions,
                              plan=lambda: legs))
-    started = time.perf_counter()
-    sol = planned_solution(instance, routes, method, book, deadline=budget.deadline)
+    started = now()
+    sol = planned_solution(instance, routes, method, book, deadline=budget.deadline.at)
     sol.seed = seed
     replanned = sum(r.path != q.path for r, q in zip(sol.routes, legs.routes, strict=True))
-    stats.update(planning_s=time.perf_counter() - started, replanned=replanned)
+    stats.update(planning_s=now() - started, replanned=replanned)
     sol.stats = stats
     sol.runtime_s = budget.elapsed()
     if on_progress is not None and replanned:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mrta.commands import runs_statistics
+from mrta.cli.solve import runs_statistics
 
 # Li & Li (2017), section 4: 30 runs of their GA in MATLAB on their (blocked) layout
 PAPER = {"distance": (86.13, 90, 80, 2.36), "total cost": (357.62, 364, 340, 5.51),

@@ -52,8 +52,8 @@ import numpy as np
 
 import mrta
 from mrta.grid import UNREACHABLE, Grid, shortest_paths
-from mrta.routes import PathBook, greedy_cut
-from mrta.routing_bound import routing_optimum, subset_tours
+from mrta.paths.routes import PathBook, greedy_cut
+from mrta.paths.routing_bound import routing_optimum, subset_tours
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "instances" / "paper" / "li2017-open.toml"
@@ -245,7 +245,7 @@ def routing_score(base: mrta.Instance, d: np.ndarray) -> float:
     robots at cost 340, else how far it is from that, in three terms: no split of the tasks
     into two tours may fit the battery (else 2 robots suffice), by a margin of 1 step at
     least; the cost is 340; the robots are 3. Read from ``d`` directly (Held-Karp and the
-    partition DP of :mod:`mrta.routing_bound`), without building an instance.
+    partition DP of :mod:`mrta.paths.routing_bound`), without building an instance.
     """
     legs = _Legs(base, d)
     moves, h = subset_tours(legs)  # type: ignore[arg-type]
@@ -263,7 +263,7 @@ def routing_score(base: mrta.Instance, d: np.ndarray) -> float:
 
 
 class _Legs:
-    """What :func:`mrta.routing_bound.subset_tours` and ``routing_optimum`` read of an
+    """What :func:`mrta.paths.routing_bound.subset_tours` and ``routing_optimum`` read of an
     instance, with the legs of a layout under search."""
 
     def __init__(self, base: mrta.Instance, d: np.ndarray):

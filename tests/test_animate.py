@@ -15,8 +15,8 @@ from conftest import PAPER, ROOT
 from test_cli import write_corridor_solution
 
 import mrta
-from mrta import animate
 from mrta.errors import MrtaError
+from mrta.show import animate, timeline
 
 CORRIDOR = ROOT / "instances" / "small" / "corridor-3x3.toml"
 EXACT = ROOT / "reports" / "paper" / "exact.json"
@@ -66,7 +66,7 @@ def line(tmp_path_factory: pytest.TempPathFactory) -> tuple[mrta.Instance, mrta.
 
 def test_the_paper_plan_has_one_frame_per_time_step_or_as_capped():
     inst, sol = mrta.read_instance(PAPER), mrta.read_solution(EXACT)
-    tl = animate.timeline(inst, sol)
+    tl = timeline.timeline(inst, sol)
     last = max(len(r.path) for r in sol.routes) - 1
     assert tl.horizon == last + 1 == 60
     assert animate.frame_steps(tl.horizon, 500) == list(range(60))
@@ -77,7 +77,7 @@ def test_the_paper_plan_has_one_frame_per_time_step_or_as_capped():
 
 def test_the_paper_plan_serves_every_task_once_in_each_routes_order():
     inst, sol = mrta.read_instance(PAPER), mrta.read_solution(EXACT)
-    tl = animate.timeline(inst, sol)
+    tl = timeline.timeline(inst, sol)
     assert sorted(v.task for v in tl.visits) == sorted(inst.tasks)
     for k, route in enumerate(sol.routes):
         mine = [v for v in tl.visits if v.robot == k]
@@ -91,7 +91,7 @@ def test_a_collision_in_a_crafted_corridor_plan_is_marked_at_its_step(corridor):
     """Both robots walk the one-cell corridor together: vertex collisions at cells 5 and 2
     going out (t = 1, 2) and coming back (t = 6, 7), each in the frame of its step only."""
     inst, sol = corridor
-    tl = animate.timeline(inst, sol)
+    tl = timeline.timeline(inst, sol)
     marked = {}
     for t in animate.frame_steps(tl.horizon, 500):
         f = animate.frame(tl, t, t - 1)
@@ -106,7 +106,7 @@ def test_a_collision_in_a_crafted_corridor_plan_is_marked_at_its_step(corridor):
 
 def test_the_running_cost_counts_robots_out_moves_and_collisions_so_far(corridor):
     inst, sol = corridor
-    tl = animate.timeline(inst, sol)
+    tl = timeline.timeline(inst, sol)
     assert list(tl.left) == [0] + [2] * 8
     assert list(tl.moves) == [0, 2, 4, 6, 6, 6, 8, 10, 12]
     assert list(tl.collisions) == [0, 1, 2, 2, 2, 2, 3, 4, 4]
@@ -121,7 +121,7 @@ def test_the_running_cost_counts_robots_out_moves_and_collisions_so_far(corridor
 def test_a_swap_is_marked_at_the_step_it_completes_and_in_the_next_drawn_frame(line):
     inst, sol = line
     assert mrta.validate(inst, sol).feasible
-    tl = animate.timeline(inst, sol)
+    tl = timeline.timeline(inst, sol)
     assert [(c.step, c.kind, c.cells, c.robots) for c in tl.collision_list] == [
         (5, "swap", (1, 2), (0, 1))]
     assert tl.cost[-1] == pytest.approx(mrta.validate(inst, sol).cost) == 2 * 60 + 10 * 2 + 5
@@ -129,14 +129,14 @@ def test_a_swap_is_marked_at_the_step_it_completes_and_in_the_next_drawn_frame(l
     assert animate.frame_steps(tl.horizon, 3) == [0, 4, 7]
     assert [c.step for c in animate.frame(tl, 7, since=4).new_collisions] == [5]
     assert animate.frame(tl, 4, since=0).new_collisions == ()
-    assert [r["event"] for r in animate.step_rows(tl) if r["robot"] == 2] == [
+    assert [r["event"] for r in timeline.step_rows(tl) if r["robot"] == 2] == [
         "start", "wait", "wait", "wait", "move", "move", "move", "return"]
 
 
 def test_the_step_table_has_one_row_per_robot_and_step_with_its_event(corridor):
     inst, sol = corridor
-    rows = animate.step_rows(animate.timeline(inst, sol))
-    assert list(rows[0]) == animate.STEP_COLUMNS
+    rows = timeline.step_rows(timeline.timeline(inst, sol))
+    assert list(rows[0]) == timeline.STEP_COLUMNS
     assert len(rows) == sum(len(r.path) for r in sol.routes)
     first = [(r["t"], r["cell"], r["row"], r["column"], r["event"], r["task"])
              for r in rows if r["robot"] == 1]
@@ -151,7 +151,7 @@ def test_an_infeasible_plan_is_refused_with_its_first_violation(corridor, tmp_pa
     inst, sol = corridor
     bad = mrta.Solution(sol.instance, sol.method, sol.status, sol.routes, objective=100.0)
     with pytest.raises(MrtaError, match=r"not a feasible plan.*\[objective\]"):
-        animate.check_plan(inst, bad, "s.json")
+        timeline.check_plan(inst, bad, "s.json")
 
 
 def test_a_gif_has_one_frame_per_step_and_html_is_one_offline_page(corridor, tmp_path):

@@ -251,7 +251,7 @@ def test_ctrl_c_during_solve_writes_the_best_plan_so_far_and_exits_130(tmp_path)
     import signal
     import time
 
-    from mrta.generate import generate_instance
+    from mrta.study.generate import generate_instance
 
     generate_instance(tasks=60, robots=20, battery=80, seed=3, size=(20, 20),
                       blocked_ratio=0.1).write(tmp_path / "g.toml")
@@ -270,7 +270,7 @@ def test_ctrl_c_during_solve_writes_the_best_plan_so_far_and_exits_130(tmp_path)
 
 
 def test_a_second_compare_on_the_same_table_stops_with_one_line(tmp_path):
-    from mrta.harness import ResultLog
+    from mrta.study.harness import ResultLog
 
     with ResultLog(tmp_path / "r.csv").locked():
         out = mrta("compare", PAPER, "--methods", "ga", "--seeds", "1", "--generations", "2",

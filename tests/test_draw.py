@@ -10,7 +10,7 @@ from conftest import PAPER, ROOT
 from test_cli import write_corridor_solution
 
 import mrta
-from mrta import draw
+from mrta.show import draw
 
 matplotlib.use("Agg")
 CORRIDOR = ROOT / "instances" / "small" / "corridor-3x3.toml"

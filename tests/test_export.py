@@ -12,16 +12,11 @@ from conftest import PAPER
 
 import mrta
 from mrta import grid
+from mrta.cli.model import add_parsers, cmd_export
 from mrta.errors import MrtaError
-from mrta.export import (
-    ABSENT_ARC,
-    ExportError,
-    absent_arcs,
-    add_parser,
-    cmd_export,
-    write_vrplib,
-)
+from mrta.formats.vrplib import ExportError, write_vrplib
 from mrta.instance import Instance, replace
+from mrta.paths.costs import ABSENT_ARC, absent_arcs
 
 vrplib = pytest.importorskip("vrplib", reason="export needs the optional extra 'peers' (vrplib)")
 
@@ -34,7 +29,7 @@ def split_by_depot() -> Instance:
 
 def parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="mrta")
-    add_parser(parser.add_subparsers(dest="command", required=True))
+    add_parsers(parser.add_subparsers(dest="command", required=True))
     return parser.parse_args(argv)
 
 
@@ -135,10 +130,10 @@ def test_without_vrplib_the_error_names_the_extra(paper, tmp_path, monkeypatch):
 def test_the_exported_relaxation_is_the_instances(paper, tmp_path):
     """What the file says is what mrta computes: a route's duration is its route_time."""
     pyvrp = pytest.importorskip("pyvrp", reason="the peers extra (pyvrp) is not installed")
-    from mrta.routes import route_time
+    from mrta.paths.routes import route_time
 
     write_vrplib(paper, tmp_path / "p.vrp")
     data = pyvrp.read(tmp_path / "p.vrp")
     route = pyvrp.Route(data, [0, 4, 7], 0)  # clients 0, 4, 7 are tasks 1, 5, 8
     assert route.duration() == route_time(paper, [1, 5, 8])
-    assert mrta.routes.routing_cost(paper, [[1, 5, 8]]) == route.distance_cost() + 60
+    assert mrta.paths.routes.routing_cost(paper, [[1, 5, 8]]) == route.distance_cost() + 60

@@ -195,7 +195,7 @@ def test_hostile_scenarios_give_an_instance_or_one_error(rows, version, tasks):
                                          "....\n.@..\n....\n....\n")
         scen = Path(tmp) / "m.scen"
         scen.write_text("\n".join(lines) + "\n")
-        from mrta.generate import generate_instance
+        from mrta.study.generate import generate_instance
 
         try:
             read_scen(scen)

@@ -8,10 +8,10 @@ import pytest
 from conftest import shared_map
 
 import mrta
-from mrta.cli import main
-from mrta.generate import MAX_DRAWS, _orders, generate_instance
-from mrta.routes import PathBook, optimal_split
+from mrta.cli.main import main
+from mrta.paths.routes import PathBook, optimal_split
 from mrta.solution import Route, Solution, Status
+from mrta.study.generate import MAX_DRAWS, _orders, generate_instance
 
 
 def a_plan(inst: mrta.Instance) -> Solution:

@@ -9,9 +9,9 @@ import pytest
 from conftest import shared_map
 
 import mrta
-from mrta.generate import generate_instance
 from mrta.grid import UNREACHABLE, Grid, shortest_paths
 from mrta.movingai import read_map
+from mrta.study.generate import generate_instance
 
 
 def grid_from(rows: list[str], connectivity: int) -> Grid:

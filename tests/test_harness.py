@@ -14,9 +14,10 @@ from pathlib import Path
 import pytest
 from conftest import PAPER, SMALL
 
-from mrta import harness, methods
+from mrta import methods
 from mrta.errors import MrtaError
 from mrta.solution import Solution, Status
+from mrta.study import harness, results
 
 CORRIDOR = next(p for p in SMALL if p.stem == "corridor-3x3")
 DETOUR = next(p for p in SMALL if p.stem == "detour-4x4")
@@ -166,18 +167,18 @@ OPTIMA = Path(__file__).resolve().parent.parent / "instances" / "optima.csv"
 
 
 def test_instances_optima_csv_reads_as_a_reference_and_bad_ones_are_one_error(tmp_path):
-    ref = harness.read_reference(OPTIMA)
+    ref = results.read_reference(OPTIMA)
     assert ref["detour-4x4"] == 140.0 and ref["corridor-3x3"] == 146.4 and len(ref) == 8
     (tmp_path / "b.csv").write_text("instance,bound,optimum\na,10,\na,12,11\nb,,\n")
-    assert harness.read_reference(tmp_path / "b.csv") == {"a": 12.0}
+    assert results.read_reference(tmp_path / "b.csv") == {"a": 12.0}
     (tmp_path / "x.csv").write_text("name,optimum\na,1\n")
     with pytest.raises(MrtaError, match="columns 'instance' and 'optimum' or 'bound'"):
-        harness.read_reference(tmp_path / "x.csv")
+        results.read_reference(tmp_path / "x.csv")
     (tmp_path / "y.csv").write_text("instance,optimum\na,many\n")
     with pytest.raises(MrtaError, match="line 2"):
-        harness.read_reference(tmp_path / "y.csv")
+        results.read_reference(tmp_path / "y.csv")
     with pytest.raises(MrtaError, match="does not exist"):
-        harness.read_reference(tmp_path / "none.csv")
+        results.read_reference(tmp_path / "none.csv")
 
 
 def test_without_milp_or_exact_the_reference_gives_the_gaps(tmp_path):
@@ -203,7 +204,7 @@ def test_a_reference_for_another_instance_of_the_same_name_is_refused(tmp_path):
 def test_method_pairs_pair_a_deterministic_run_with_every_seed_and_explain_no_p_value(tmp_path):
     out = tmp_path / "r.csv"
     harness.compare([DETOUR, CORRIDOR], ["exact", "ga", "hga"], [1, 2, 3], out, progress=False)
-    with open(harness.pairs_path(out)) as f:
+    with open(results.pairs_path(out)) as f:
         pairs = {(r["method_a"], r["method_b"]): r for r in csv.DictReader(f)}
     assert set(pairs) == {("exact", "ga"), ("exact", "hga"), ("ga", "hga")}
     eg = pairs[("exact", "ga")]
@@ -215,7 +216,7 @@ def test_method_pairs_pair_a_deterministic_run_with_every_seed_and_explain_no_p_
 
 
 def test_the_wilcoxon_test_runs_on_enough_differing_pairs():
-    from mrta import stats
+    from mrta.study import stats
 
     a = {"i": {s: 100.0 for s in range(1, 11)}}
     b = {"i": {s: 100.0 + s for s in range(1, 11)}}

@@ -12,9 +12,10 @@ import pytest
 from conftest import PAPER
 
 import mrta
-from mrta import cli, methods
+from mrta import methods
+from mrta.cli import main as cli
 from mrta.methods import Method, Option, positive
-from mrta.routes import PathBook
+from mrta.paths.routes import PathBook
 from mrta.solution import Solution, Status
 from mrta.validate import certify
 
@@ -142,8 +143,8 @@ def test_mrta_solve_reads_a_file_and_runs_the_default_method():
 
 def test_the_ga_declarations_defaults_are_the_solvers_own():
     """The registry's defaults and the code's defaults cannot drift apart."""
-    from heuristics.hga import hga_params
-    from heuristics.search import GAParams
+    from mrta.heuristics.hga import hga_params
+    from mrta.heuristics.search import GAParams
 
     for name, params in (("ga", GAParams()), ("hga", hga_params())):
         declared = methods.get(name).defaults()
@@ -171,3 +172,43 @@ def test_a_method_whose_extra_is_missing_says_which_extra(capsys, tmp_path):
         assert "pip install -e '.[ghosts]'" in err
     finally:
         methods.unregister("ghost")
+
+
+def _claims(instance, *, seed, time_limit=None, claim="fine"):
+    """The toy's plan, then the claim asked for: a broken rule, a bound above the cost, an
+    optimum with no proof, or a plan whose figures the solver did not fill."""
+    sol = toy_solve(instance, seed=seed)
+    if claim == "broken":
+        first = sol.routes[0]
+        sol.routes[0] = mrta.Route(first.tasks, first.path[:-1])  # never back at the depot
+    elif claim == "bound above":
+        sol.bound = float(sol.objective or 0) + 1
+    elif claim == "optimal without proof":
+        sol.status, sol.bound, sol.proof = Status.OPTIMAL, sol.objective, None
+    elif claim == "unfilled":
+        sol.objective = sol.distance = sol.robots_used = sol.collisions = None
+        sol.method = ""
+    return sol
+
+
+@pytest.mark.parametrize(("claim", "error"), [
+    ("broken", "produced an invalid solution"),
+    ("bound above", "claims the bound"),
+    ("optimal without proof", "claims optimal without naming its proof"),
+])
+def test_method_run_refuses_a_plan_or_a_claim_that_does_not_hold(paper, claim, error):
+    """Method.run certifies every method's answer itself, whatever the solver did."""
+    liar = Method("liar", f"{__name__}:_claims", "says what it is told", deterministic=True,
+                  options=(Option("claim", str, "fine", "what to claim"),))
+    with pytest.raises(RuntimeError, match=error):
+        liar.run(paper, claim=claim)
+
+
+def test_method_run_fills_a_plans_figures_from_the_validator(paper):
+    liar = Method("liar", f"{__name__}:_claims", "says what it is told", deterministic=True,
+                  options=(Option("claim", str, "fine", "what to claim"),))
+    sol = liar.run(paper, claim="unfilled")
+    report = mrta.validate(paper, sol)
+    assert (sol.objective, sol.distance, sol.robots_used, sol.collisions) == (
+        report.cost, report.distance, report.robots_used, report.collisions)
+    assert sol.method == "liar"

@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 from conftest import ROOT
 
-from mrta import harness, plots
 from mrta.errors import MrtaError
+from mrta.study import plots, results
 
 matplotlib.use("Agg")
 OPTIMA = ROOT / "instances" / "optima.csv"
@@ -32,15 +32,15 @@ GA_ONLY = table([("detour-4x4", "ga", 1, 141.0, 3), ("detour-4x4", "ga", 2, 140.
 
 
 def test_gaps_come_from_the_reference_when_the_table_has_no_bound():
-    assert plots.with_gaps(GA_ONLY, None)["gap"].isna().all()
-    t = plots.with_gaps(GA_ONLY, harness.read_reference(OPTIMA))
+    assert results.with_gaps(GA_ONLY, None)["gap"].isna().all()
+    t = results.with_gaps(GA_ONLY, results.read_reference(OPTIMA))
     assert list(t["best_bound"]) == [140.0, 140.0, 70.0, 70.0]
     assert t["gap"].tolist() == pytest.approx([1 / 141, 0.0, 0.0, 0.0])
 
 
 def test_a_reference_above_a_checked_cost_is_refused():
     with pytest.raises(MrtaError, match="above the cost 70 of a checked plan"):
-        plots.with_gaps(GA_ONLY, {"open-3x3": 75.0})
+        results.with_gaps(GA_ONLY, {"open-3x3": 75.0})
 
 
 def test_the_gap_figure_writes_every_zero_gap_and_says_when_no_bound_is_known(tmp_path,
@@ -49,12 +49,12 @@ def test_the_gap_figure_writes_every_zero_gap_and_says_when_no_bound_is_known(tm
 
     seen = {}
     monkeypatch.setattr(plt, "close", lambda fig: seen.setdefault("fig", fig))
-    t = plots.with_gaps(GA_ONLY, harness.read_reference(OPTIMA))
+    t = results.with_gaps(GA_ONLY, results.read_reference(OPTIMA))
     assert plots.gaps(t, tmp_path / "g.png") == []
     texts = [x.get_text() for x in seen["fig"].axes[0].texts]
     assert texts.count("0") == 2 and "0.35" in texts  # open-3x3 ga and hga; detour mean
     seen.clear()
-    notes = plots.gaps(plots.with_gaps(GA_ONLY, None), tmp_path / "n.png")
+    notes = plots.gaps(results.with_gaps(GA_ONLY, None), tmp_path / "n.png")
     assert notes and "--reference" in notes[0]
     assert [x.get_text() for x in seen["fig"].axes[0].texts].count("no bound") == 3
 
@@ -67,7 +67,7 @@ def test_scaling_uses_integer_task_ticks_and_draws_the_spread_of_several_instanc
     monkeypatch.setattr(plt, "close", lambda fig: seen.setdefault("fig", fig))
     rows = [(f"g{t}-{i}", m, s, 100.0 + i + (m == "ga") * s, t) for t in (4, 6, 9)
             for i in range(3) for m in ("ga", "hga") for s in (1, 2)]
-    t = plots.with_gaps(table(rows), {f"g{t}-{i}": 100.0 + i for t in (4, 6, 9)
+    t = results.with_gaps(table(rows), {f"g{t}-{i}": 100.0 + i for t in (4, 6, 9)
                                       for i in range(3)})
     plots.scaling(t, tmp_path / "s.png")
     left, right = seen["fig"].axes[:2]
@@ -87,7 +87,7 @@ def test_convergence_draws_the_reference_optimum(tmp_path, monkeypatch):
                           "objective": h[-1], "bound": None, "history": json.dumps(h),
                           "history_mean": json.dumps([x + 5 for x in h])}
                          for s, h in ((1, [80.0, 74.0, 70.0]), (2, [90.0, 75.0, 72.0]))])
-    plots.convergence(runs, tmp_path / "c.png", harness.read_reference(OPTIMA))
+    plots.convergence(runs, tmp_path / "c.png", results.read_reference(OPTIMA))
     labels = [t.get_text() for t in seen["fig"].axes[0].get_legend().get_texts()]
     assert "optimum 70; 1 of 2 runs reach it" in labels
 

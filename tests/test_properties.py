@@ -10,9 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mrta
-from mrta.generate import generate_instance
 from mrta.instance import instance_from_dict
 from mrta.solution import Route, Solution, Status
+from mrta.study.generate import generate_instance
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -169,8 +169,8 @@ def test_collisions_from_paths_equal_collisions_on_the_time_grid(paths, conflict
 def test_generated_instances_with_fewer_robots_than_tasks_have_a_valid_plan(w, h, tasks, robots,
                                                                              seed):
     """generate returns only instances its fleet can serve (issue 10), or says why not."""
-    from mrta.generate import _orders
-    from mrta.routes import PathBook, optimal_split
+    from mrta.paths.routes import PathBook, optimal_split
+    from mrta.study.generate import _orders
 
     try:
         inst = generate_instance(tasks=tasks, robots=robots, battery=w + h + 4, seed=seed,

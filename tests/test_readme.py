@@ -31,6 +31,6 @@ def test_the_readme_python_example_runs_as_written(tmp_path):
 def test_the_readme_method_table_lists_every_built_in_method():
     table = README.split("Methods (`--method`", 1)[1].split("\n\n", 2)[1]
     listed = re.findall(r"^\| `(\w+)`", table, flags=re.M)
-    builtin = [m for m in methods.METHODS.values() if m.target.split(":")[0].split(".")[0] in
-               ("heuristics", "milp", "exact", "peers")]
+    builtin = [m for m in methods.METHODS.values() if m.target.split(":")[0].split(".")[:2] in
+               (["mrta", s] for s in ("heuristics", "milp", "exact", "peers"))]
     assert sorted(listed) == sorted(m.name for m in builtin)

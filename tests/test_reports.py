@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, SMALL
 
-from mrta import harness
+from mrta.study import harness
 
 COMMITTED = ROOT / "reports" / "small" / "results.csv"
 IGNORE = set(harness.RUNTIME_COLUMNS)

@@ -13,10 +13,11 @@ import pytest
 from conftest import DATA
 
 import mrta
+from mrta.clock import Deadline, OutOfTime
 from mrta.grid import UNREACHABLE
 from mrta.instance import instance_from_dict
-from mrta.planner import planned_solution
-from mrta.routes import (
+from mrta.paths.planner import planned_solution
+from mrta.paths.routes import (
     PathBook,
     greedy_cut,
     nearest_neighbour_routes,
@@ -24,7 +25,7 @@ from mrta.routes import (
     route_moves,
     routing_cost,
 )
-from mrta.routing_bound import routing_optimum, simple_bound, subset_tours
+from mrta.paths.routing_bound import routing_optimum, simple_bound, subset_tours
 
 # The depot (centre of the middle row) is the only way between the left and the right half:
 # the cells above and below it are blocked, and diagonals cannot cut past them. Two tasks on
@@ -99,7 +100,7 @@ def test_the_routing_optimum_is_the_cheapest_partition_within_the_fleet(seed, fi
     and binding (tours counted too: fixed cost 0 makes many tours attractive)."""
     import dataclasses
 
-    from mrta.generate import generate_instance
+    from mrta.study.generate import generate_instance
 
     inst = generate_instance(size=(8, 8), blocked_ratio=0.2, tasks=6, robots=6, battery=30,
                              seed=seed)
@@ -122,7 +123,5 @@ def test_the_routing_optimum_is_the_cheapest_partition_within_the_fleet(seed, fi
 
 
 def test_the_routing_optimum_stops_at_its_deadline(gate):
-    import time
-
-    with pytest.raises(TimeoutError):
-        routing_optimum(gate, deadline=time.perf_counter() - 1)
+    with pytest.raises(OutOfTime):
+        routing_optimum(gate, deadline=Deadline.within(-1))

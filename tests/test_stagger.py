@@ -9,11 +9,11 @@ import pytest
 from conftest import SMALL
 
 import mrta
-from mrta.generate import generate_instance
-from mrta.planner import total_collisions
-from mrta.routes import PathBook
+from mrta.paths.planner import total_collisions
+from mrta.paths.routes import PathBook
+from mrta.paths.stagger import stagger
 from mrta.solution import Route, Solution, Status
-from mrta.stagger import stagger
+from mrta.study.generate import generate_instance
 from mrta.validate import validate
 
 

@@ -118,8 +118,10 @@ def test_swap_collisions_count_once_per_pair_and_only_when_enabled(small):
     report = mrta.validate(inst, sol)
     assert report.feasible, report.violations
     assert (report.vertex_collisions, report.swap_collisions) == (0, 1)
+    assert report.by_rule == {"vertex": 0, "swap": 1} and report.collisions == 1
     vertex_only = dataclasses.replace(inst, conflicts=("vertex",))
     assert mrta.validate(vertex_only, sol).swap_collisions == 0
+    assert mrta.validate(vertex_only, sol).by_rule == {"vertex": 0, "swap": 0}
 
 
 def test_three_robots_in_one_cell_are_three_collisions():

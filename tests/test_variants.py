@@ -14,17 +14,16 @@ import pytest
 from brute import brute_force
 from conftest import INSTANCES
 
-import exact
-import milp
 import mrta
-from heuristics import hga
-from milp import Options, build
-from milp.model import estimate
-from mrta.generate import generate_instance
+from mrta import exact, milp
 from mrta.grid import UNREACHABLE, shortest_paths
+from mrta.heuristics import hga
 from mrta.instance import instance_from_dict
-from mrta.planner import plan_all
+from mrta.milp import Options, build
+from mrta.milp.model import estimate
+from mrta.paths.planner import plan_all
 from mrta.solution import Route, Solution, Status
+from mrta.study.generate import generate_instance
 
 VARIANTS = sorted((INSTANCES / "variants").glob("*.toml"))
 BARE = {s: False for s in ("prune", "symmetry", "robot_lower_bound", "robot_upper_bound",

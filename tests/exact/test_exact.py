@@ -9,12 +9,12 @@ import dataclasses
 import pytest
 from conftest import DATA, INSTANCES
 
-import exact
 import mrta
-from exact.master import Master
-from mrta.generate import generate_instance
-from mrta.routing_bound import routing_optimum
+from mrta import exact
+from mrta.exact.subset_master import Master
+from mrta.paths.routing_bound import routing_optimum
 from mrta.solution import Status
+from mrta.study.generate import generate_instance
 
 
 def optima() -> dict[str, float]:
@@ -149,11 +149,11 @@ def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
     """Where conflict-based search gives up, the restricted MILP settles the partition; the
     planner's plan waits on the depot and the MILP must hold it as its start (it used to exit:
     "the warm start's step 8 -> 8 at t=0 is not in the model")."""
-    import exact.decomposition as dec
-    from exact.cbs import GiveUp
+    import mrta.exact.leaf as leaf
+    from mrta.exact.cbs import GiveUp
 
     starts = []
-    real = dec.start_vector
+    real = leaf.start_vector
 
     def spy(model, sol, ordered=False):
         starts.append(sol)
@@ -162,8 +162,8 @@ def test_a_subproblem_start_that_waits_on_the_depot_is_taken(monkeypatch):
     def gives_up(*args, **kwargs):
         raise GiveUp("test")
 
-    monkeypatch.setattr(dec, "start_vector", spy)
-    monkeypatch.setattr(dec, "settle", gives_up)
+    monkeypatch.setattr(leaf, "start_vector", spy)
+    monkeypatch.setattr(leaf, "settle", gives_up)
     inst = from_toml(WAIT_AT_DEPOT)
     sol = exact.solve(inst)
     assert any(r.path[1] == inst.depot for s in starts for r in s.routes)
@@ -270,12 +270,13 @@ def test_the_time_limit_holds_with_restricted_milps_in_the_loop():
 
 
 def test_a_time_limit_inside_the_routing_relaxation_still_gives_a_plan(paper, monkeypatch):
-    import exact.decomposition as dec
+    import mrta.exact.subset_master as subset_master
+    from mrta.clock import OutOfTime
 
     def late(*args, **kwargs):
-        raise TimeoutError("the routing relaxation ran out of time")
+        raise OutOfTime("the routing relaxation ran out of time")
 
-    monkeypatch.setattr(dec, "routing_optimum", late)
+    monkeypatch.setattr(subset_master, "routing_optimum", late)
     sol = exact.solve(paper, time_limit=1.0)
     assert sol.status == Status.FEASIBLE and mrta.validate(paper, sol).feasible
     assert "routing relaxation" in sol.stats["message"] and sol.bound <= sol.objective

@@ -14,14 +14,15 @@ import pytest
 from conftest import INSTANCES
 
 import mrta
-from exact.branching import Leaf, Node, RoutingTree
-from exact.cbs import settle
-from exact.columns import NodeRows, route_edges
-from exact.priced import solve_priced
-from mrta.generate import generate_instance
+from mrta.exact.branching import Node, RoutingTree
+from mrta.exact.cbs import settle
+from mrta.exact.driver import solve_with
+from mrta.exact.partition import Leaf
+from mrta.exact.route_master import NodeRows, route_edges
 from mrta.grid import UNREACHABLE
-from mrta.routing_bound import routing_optimum
+from mrta.paths.routing_bound import routing_optimum
 from mrta.solution import Status
+from mrta.study.generate import generate_instance
 
 
 def tree_of(inst: mrta.Instance, incumbent: float = math.inf, ng: int = 8) -> RoutingTree:
@@ -191,12 +192,12 @@ def test_branch_and_price_reproduces_every_small_optimum(name):
     """The path used beyond 16 tasks, run on the small instances: collisions, detours,
     waits, swaps and the rule variants; the bound-only bound is never above the optimum."""
     inst = instance_named(name)
-    sol = solve_priced(inst, time.perf_counter(), 30.0, None, None, False, {})
+    sol = solve_with("branch-and-price", inst, time_limit=30.0)
     assert mrta.validate(inst, sol).feasible
     assert sol.bound <= optima()[name] + 1e-6 <= sol.objective + 2e-6
     if getattr(inst, "pass_through", True):  # the CBS low level models pass-through only
         assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(optima()[name])
-    only = solve_priced(inst, time.perf_counter(), 30.0, None, None, True, {})
+    only = solve_with("branch-and-price", inst, time_limit=30.0, bound_only=True)
     assert only.bound <= optima()[name] + 1e-6 and only.proof is None
 
 
@@ -204,15 +205,15 @@ def test_branch_and_price_reproduces_every_small_optimum(name):
 def test_the_bound_is_never_above_a_plan_or_the_milp(seed):
     """Bound-only bounds against hga's and PyVRP's plans and the MILP's proven optimum, on
     instances the MILP solves."""
-    import milp
-    from heuristics import hga
+    from mrta import milp
+    from mrta.heuristics import hga
 
     inst = generate_instance(size=(5, 5), tasks=4, robots=2, battery=16, seed=seed)
-    only = solve_priced(inst, time.perf_counter(), 20.0, None, None, True, {})
+    only = solve_with("branch-and-price", inst, time_limit=20.0, bound_only=True)
     for s in range(1, 4):
         assert only.bound <= float(hga.solve(inst, seed=s).objective) + 1e-6
     try:
-        from peers import pyvrp_peer
+        from mrta.peers import pyvrp_peer
     except ImportError:
         pyvrp_peer = None
     if pyvrp_peer is not None:
@@ -237,7 +238,7 @@ def test_a_time_limit_in_branch_and_price_keeps_a_proven_bound():
     feasible with a proven bound below the plan, and the message says what was proven."""
     from conftest import shared_map
 
-    import exact
+    from mrta import exact
 
     inst = generate_instance(map_path=shared_map("random-32-32-20.map"), tasks=60, robots=60,
                              battery=120, seed=1)
@@ -254,7 +255,7 @@ def test_a_time_limit_in_branch_and_price_keeps_a_proven_bound():
 def test_subset_row_cuts_keep_the_routing_optimum(seed, monkeypatch):
     """The cuts (off by default) are valid: with them on, branch-and-price still finds the
     routing optimum, and the labelling prices their penalties."""
-    import exact.branching as br
+    import mrta.exact.branching as br
 
     monkeypatch.setattr(br, "MAX_CUTS", 20)
     monkeypatch.setattr(br, "CUT_DEPTH", 3)

@@ -15,15 +15,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mrta
-from heuristics import ga, hga
-from heuristics.ga import PaperEvaluator
-from heuristics.ils import perturbed
-from heuristics.local_search import LocalSearch
-from heuristics.search import GAParams
 from mrta.collisions import count_collisions, positions
-from mrta.generate import generate_instance
-from mrta.routes import PathBook, greedy_cut, optimal_split, route_time, routing_cost
+from mrta.heuristics import ga, hga
+from mrta.heuristics.ga import PaperEvaluator
+from mrta.heuristics.ils import perturbed
+from mrta.heuristics.local_search import LocalSearch
+from mrta.heuristics.search import GAParams
+from mrta.paths.routes import PathBook, greedy_cut, optimal_split, route_time, routing_cost
 from mrta.stop import MaxGenerations, MaxRuntime, NoImprovement
+from mrta.study.generate import generate_instance
 
 PAPER_EXAMPLE = [245, 196, 235, 267, 157, 18, 223, 135, 30, 112]  # the paper's decoding order
 

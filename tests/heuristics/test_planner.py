@@ -8,7 +8,7 @@ import pytest
 from brute import brute_force
 
 import mrta
-from mrta.planner import Reservations, joint_cost, plan_all, plan_route
+from mrta.paths.planner import Reservations, joint_cost, plan_all, plan_route
 from mrta.solution import Route, Solution, Status
 
 
@@ -44,13 +44,33 @@ def test_one_robot_alone_takes_a_shortest_route(paper):
 
 
 def test_replanning_never_raises_the_joint_cost(paper):
-    from mrta.routes import PathBook, greedy_cut
+    from mrta.paths.routes import PathBook, greedy_cut
 
     cut = greedy_cut(paper, list(range(1, paper.n_tasks + 1)))
     routes = [[paper.tasks[j - 1] for j in r] for r in cut]
     start = [PathBook(paper).path(r) for r in cut]
     planned = plan_all(paper, routes, start)
     assert joint_cost(paper, planned) <= joint_cost(paper, start) + 1e-9
+
+
+@pytest.mark.parametrize("conflicts", [(), ("vertex",), ("swap",), ("vertex", "swap")])
+def test_reservations_ask_every_counted_rule(small, conflicts):
+    """A path's hits against the others' reservations, as a whole and step by step, are its
+    collisions with them as the validator counts them (the two robots cross edge 10-11 and
+    share no cell: one swap)."""
+    from mrta.paths.planner import collisions_per_robot, own_collisions
+
+    inst = dataclasses.replace(small["swap-4x3"], battery=20, conflicts=conflicts)
+    a = [c - 1 for c in (2, 1, 5, 5, 9, 10, 11, 12, 12, 8, 4, 3, 2)]
+    b = [c - 1 for c in (2, 3, 4, 8, 12, 11, 10, 9, 9, 5, 1, 2)]
+    others = Reservations.of(inst, [b])
+    assert [r.name for r in others.rules] == [r.name for r in inst.collision_rules]
+    steps = sum(others.meets(t, a[t], a[t + 1]) for t in range(len(a) - 1))
+    expect = int("swap" in conflicts)
+    assert own_collisions(inst, a, others) == steps == expect
+    assert collisions_per_robot(inst, [a, b]) == [expect, expect]
+    c = [c - 1 for c in (2, 1, 5, 5, 9, 10, 11, 11, 10, 9, 5, 1, 2)]  # with a for t = 1..6
+    assert own_collisions(inst, c, Reservations.of(inst, [a])) == 6 * ("vertex" in conflicts)
 
 
 def test_no_path_within_the_battery_raises(small):
@@ -78,23 +98,22 @@ def test_a_battery_of_a_billion_plans_the_same_paths_without_battery_sized_array
 def test_a_path_search_past_its_deadline_stops_and_the_paths_so_far_stand(paper, monkeypatch):
     """plan_route raises OutOfTime once its deadline has passed; plan_all, whose re-planning
     of a robot runs out of time, returns the paths it had, every one complete."""
-    import time
+    from mrta.clock import Deadline, OutOfTime
+    from mrta.paths import planner
+    from mrta.paths.routes import PathBook, greedy_cut
 
-    from mrta import planner
-    from mrta.routes import PathBook, greedy_cut
-
-    with pytest.raises(planner.OutOfTime):
+    with pytest.raises(OutOfTime):
         plan_route(paper, list(paper.tasks[:3]), Reservations.of(paper, []),
-                   deadline=time.perf_counter() - 1)
+                   deadline=Deadline.within(-1))
     cut = greedy_cut(paper, list(range(1, paper.n_tasks + 1)))
     routes = [[paper.tasks[j - 1] for j in r] for r in cut]
     start = [PathBook(paper).path(r) for r in cut]
-    seen: list[float | None] = []
+    seen: list[Deadline] = []
 
-    def late(*args: object, deadline: float | None = None, **kwargs: object) -> list[int]:
+    def late(*args: object, deadline: Deadline, **kwargs: object) -> list[int]:
         seen.append(deadline)
-        raise planner.OutOfTime
+        raise OutOfTime
 
     monkeypatch.setattr(planner, "plan_route", late)
-    assert planner.plan_all(paper, routes, start, deadline=time.perf_counter() + 60) == start
-    assert len(seen) == 1 and seen[0] is not None
+    assert planner.plan_all(paper, routes, start, deadline=Deadline.within(60)) == start
+    assert len(seen) == 1 and seen[0].at is not None

@@ -10,13 +10,13 @@ import time
 import numpy as np
 import pytest
 
-import milp
 import mrta
-from milp import Options, build
-from milp.model import OutOfTime, estimate
-from mrta.generate import generate_instance
+from mrta import milp
+from mrta.milp import Options, build
+from mrta.milp.model import OutOfTime, estimate
 from mrta.progress import Progress
 from mrta.solution import Status
+from mrta.study.generate import generate_instance
 
 SWITCHES = ["prune", "symmetry", "robot_lower_bound", "robot_upper_bound", "cutoff",
             "routing_bound"]

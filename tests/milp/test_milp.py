@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from conftest import DATA, INSTANCES
 
-import milp
 import mrta
-from milp import Options, build
-from mrta.generate import generate_instance
+from mrta import milp
 from mrta.instance import instance_from_dict
+from mrta.milp import Options, build
 from mrta.solution import Status
+from mrta.study.generate import generate_instance
 
 
 def optima() -> dict[str, float]:
@@ -54,6 +54,45 @@ def test_every_switch_leaves_the_optimum_unchanged(small, name, switch):
     sol = milp.solve(small[name], time_limit=120, **switches)
     assert sol.status == Status.OPTIMAL and sol.proof in ("solver", "routing bound")
     assert sol.objective == pytest.approx(optima()[name])
+
+
+# (equality rows, inequality rows, columns, nonzeros) and optimum of the built model, measured
+# before the collision rows moved into the rule module (mrta.collisions, issue "One house" 5):
+# the rules' rows must leave every one of them as it was.
+COLLISION_ROWS = [
+    ("corridor-3x3", None, "default", (66, 31, 150, 402), 146.4),
+    ("corridor-3x3", ("swap",), "default", (66, 35, 137, 360), 144.0),
+    ("corridor-3x3-swap", None, "default", (66, 65, 167, 504), 146.4),
+    ("corridor-3x3-swap", None, "bare", (86, 94, 231, 736), 146.4),
+    ("swap-4x3", None, "default", (87, 77, 210, 590), 148.0),
+    ("swap-4x3", ("swap",), "bare", (151, 112, 360, 986), 148.0),
+]
+
+
+@pytest.mark.parametrize("name,conflicts,options,size,optimum", COLLISION_ROWS)
+def test_the_rules_collision_rows_leave_the_model_and_its_optimum_unchanged(
+        small, name, conflicts, options, size, optimum):
+    """Rows, columns and nonzeros as before, the estimate equal to the build, each counted
+    rule's indicators in one block per robot pair after the binaries (registry order), and the
+    same proven optimum."""
+    from mrta.collisions import RULES
+
+    inst = small[name] if conflicts is None else dataclasses.replace(small[name],
+                                                                      conflicts=conflicts)
+    opts = BARE if options == "bare" else Options()
+    model = build(inst, options=opts)
+    assert (model.a_eq.shape[0], model.a_ub.shape[0], model.n_columns, model.nonzeros) == size
+    est = milp.estimate(inst, options=opts)
+    assert (est.rows, est.columns, est.nonzeros) == (sum(size[:2]), size[2], size[3])
+    col, pairs = model.n_binary, model.robots * (model.robots - 1) // 2
+    for rule in (r for r in RULES.values() if r.name in model.collision_columns):
+        assert model.collision_columns[rule.name] == (col, len(model.collision_variables[
+            rule.name]))
+        col += pairs * model.collision_columns[rule.name][1]
+    assert col == model.n_columns
+    assert list(model.collision_columns) == [r.name for r in inst.collision_rules]
+    sol = milp.solve(inst, time_limit=120, **{s: options != "bare" for s in SWITCHES})
+    assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(optimum)
 
 
 def test_switch_keywords_override_options_and_gap_is_the_keyword(small, monkeypatch):
@@ -225,7 +264,7 @@ def test_every_plan_the_validator_accepts_is_a_vector_of_the_model(seed):
     """Plans of the hybrid GA, then the same with waits on the depot and mid-route (and so
     other collisions), on generated instances with waits and swaps: each is a feasible point
     of the model (bare and strengthened) that costs what the validator says."""
-    from heuristics import hga
+    from mrta.heuristics import hga
 
     inst = generate_instance(size=(5, 5), blocked_ratio=0.2, tasks=4, robots=3, battery=22,
                              seed=seed, allow_wait=True, conflicts=("vertex", "swap"))

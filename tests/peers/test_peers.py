@@ -11,16 +11,17 @@ from conftest import shared_map
 
 import mrta
 from mrta.errors import MrtaError
-from mrta.export import ABSENT_ARC, ScalingError, integer_costs, write_vrplib
+from mrta.formats.vrplib import write_vrplib
 from mrta.instance import Instance, replace
-from mrta.routes import routing_cost
+from mrta.paths.costs import ABSENT_ARC, ScalingError, integer_costs
+from mrta.paths.routes import routing_cost
 from mrta.solution import Status
 
 pytest.importorskip("pyvrp", reason="the peers need the optional extra 'peers' (pyvrp)")
 pytest.importorskip("ortools", reason="the peers need the optional extra 'peers' (ortools)")
 
-from peers import ortools_peer, pyvrp_peer
-from peers.relaxation import Relaxation
+from mrta.peers import ortools_peer, pyvrp_peer
+from mrta.peers.relaxation import Relaxation
 
 PEERS = {"pyvrp": pyvrp_peer.solve, "ortools": ortools_peer.solve}
 
@@ -42,7 +43,7 @@ def split_by_depot() -> Instance:
 
 @pytest.fixture(scope="module")
 def random40() -> Instance:
-    from mrta.generate import generate_instance
+    from mrta.study.generate import generate_instance
 
     return generate_instance(tasks=40, robots=5, battery=120, seed=1, connectivity=8,
                              map_path=shared_map("random-32-32-20.map"))

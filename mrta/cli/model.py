@@ -1,73 +1,29 @@
-"""The ``mrta`` command line. Every input error is one line on stderr and exit status 2."""
+"""Commands on instance and plan files: info, check, generate, export."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn, TypeVar
 
-from mrta.errors import MrtaError
+from mrta.cli.args import (
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    Commands,
+    UsageError,
+    conflicts,
+    non_negative_int,
+    positive_int,
+    size,
+)
+from mrta.collisions import PAPER_CONFLICTS, describe
+from mrta.formats.vrplib import FORMATS, ExportError, write_vrplib
 from mrta.grid import UNREACHABLE
 from mrta.instance import read_instance
+from mrta.paths.costs import ABSENT_ARC
 from mrta.solution import read_solution
+from mrta.study.generate import generate_instance
 from mrta.validate import validate
-
-EXIT_OK, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
-N = TypeVar("N", int, float)
-
-
-class UsageError(MrtaError):
-    """A command-line argument that parses but makes no sense."""
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line and a hint, not the whole usage block."""
-
-    def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"{self.prog}: error: {message}\n"
-                         f"(see '{self.prog} --help')\n")
-        sys.exit(EXIT_INPUT)
-
-
-def number_type(convert: Callable[[str], N], ok: Callable[[N], bool],
-                what: str) -> Callable[[str], N]:
-    """An argparse ``type=`` that converts, checks and names what it expected."""
-
-    def parse(text: str) -> N:
-        try:
-            value = convert(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if not ok(value):
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
-        return value
-
-    return parse
-
-
-_positive_int = number_type(int, lambda v: v > 0, "a positive integer")
-_non_negative_int = number_type(int, lambda v: v >= 0, "an integer >= 0")
-_positive_float = number_type(float, lambda v: 0 < v < float("inf"), "a positive number")
-
-
-def _size(text: str) -> tuple[int, int]:
-    parts = text.lower().split("x")
-    if len(parts) != 2 or not all(p.isdigit() and int(p) > 0 for p in parts):
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 8x8, got {text!r}")
-    return int(parts[0]), int(parts[1])
-
-
-def _conflicts(text: str) -> tuple[str, ...]:
-    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
-    bad = [k for k in kinds if k not in ("vertex", "swap")]
-    if bad or not kinds:
-        raise argparse.ArgumentTypeError(f"expected a comma list of vertex, swap; got {text!r}")
-    return kinds
-
-
-# -- info ------------------------------------------------------------------------------
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -88,6 +44,8 @@ def cmd_info(args: argparse.Namespace) -> int:
           f"{'may be cut' if inst.corner_cutting else 'not cut'}, task cells "
           f"{'passable' if inst.pass_through else 'entered only to serve'}")
     print(f"collisions    {', '.join(inst.conflicts) or 'none counted'}, penalty {inst.penalty:g}")
+    for rule in inst.collision_rules:
+        print(f"  {rule.name:<12}{rule.description}")
     print(f"robots needed at least {inst.robots_lower_bound()} (battery and service time)")
     d = inst.paths.matrix
     if inst.n_tasks <= args.max_matrix:
@@ -107,9 +65,6 @@ def cmd_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# -- check -----------------------------------------------------------------------------
-
-
 def cmd_check(args: argparse.Namespace) -> int:
     inst = read_instance(args.instance)
     sol = read_solution(args.solution)
@@ -119,8 +74,9 @@ def cmd_check(args: argparse.Namespace) -> int:
               f"{inst.name!r}")
     print(f"robots used   {report.robots_used}")
     print(f"distance      {report.distance} moves ({report.waits} waits)")
-    print(f"collisions    {report.collisions} (vertex {report.vertex_collisions}, swap "
-          f"{report.swap_collisions}; counted: {', '.join(inst.conflicts) or 'none'})")
+    by_rule = ", ".join(f"{name} {n}" for name, n in report.by_rule.items())
+    print(f"collisions    {report.collisions} ({by_rule}; counted: "
+          f"{', '.join(inst.conflicts) or 'none'})")
     print(f"cost          {report.cost:g}"
           + ("" if sol.objective is None else f" (claimed {sol.objective:g})"))
     returns = ", ".join(str(t) for t in report.return_times)
@@ -134,11 +90,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_INFEASIBLE
 
 
-# -- generate --------------------------------------------------------------------------
-
-
 def cmd_generate(args: argparse.Namespace) -> int:
-    from mrta.generate import generate_instance
 
     if args.map is not None and args.blocked_ratio:
         raise UsageError("--blocked-ratio goes with --size, not with --map")
@@ -161,33 +113,37 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _check_out_suffix(out: str, allowed: tuple[str, ...]) -> None:
-    if Path(out).suffix.lower() not in allowed:
-        raise UsageError(f"--out {out}: expected a file ending in {', '.join(allowed)}")
+def cmd_export(args: argparse.Namespace) -> int:
+    """``mrta export``: read the instance, write the relaxation, say where."""
+    if args.format not in FORMATS:
+        raise ExportError(f"--format {args.format}: expected one of {', '.join(FORMATS)}")
+    instance = read_instance(args.instance)
+    out = args.out if args.out is not None else f"{Path(args.instance).stem}.vrp"
+    write_vrplib(instance, out)
+    print(f"wrote {out}", file=sys.stderr)
+    return EXIT_OK
 
 
-# -- parser ----------------------------------------------------------------------------
+HELP = "write an instance's routing relaxation for other solvers (VRPLIB)"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from mrta import __version__
+DESCRIPTION = (
+    "Write the routing relaxation of an instance (no collisions): the depot and the tasks as "
+    "nodes, shortest-path moves as an explicit full matrix, service steps, the battery as the "
+    "vehicles' maximum duration, the robots as vehicles with their fixed and per-move costs. "
+    "Costs are scaled to integers exactly (the COMMENT line says by how much); arcs that do "
+    f"not exist get the weight {ABSENT_ARC}, more than any battery. vrplib.read_instance and "
+    "pyvrp.read read the file. Needs the extra 'peers'.")
 
-    p = Parser(
-        prog="mrta",
-        description="Multi-robot task allocation and path planning on warehouse grids "
-                    "(Li & Li 2017): read instances, check and draw solutions, generate "
-                    "random instances.",
-        epilog="Run 'mrta COMMAND --help' for each command's options. Exit status: 0 done, "
-               "1 infeasible solution (check), 2 bad input or usage, 130 interrupted.")
-    p.add_argument("--version", action="version", version=f"mrta {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+def add_parsers(sub: Commands) -> None:
+    """info, check, generate and export."""
     info = sub.add_parser("info", help="describe an instance: grid, depot, tasks, distances",
                           description="Print an instance's grid, depot, tasks, robots and "
                                       "battery, the shortest-path distance matrix between the "
                                       "depot and the tasks, and a lower bound on the robots.")
     info.add_argument("instance", help="instance file (TOML, see docs/instance-format.md)")
-    info.add_argument("--max-matrix", type=_non_negative_int, default=20, metavar="N",
+    info.add_argument("--max-matrix", type=non_negative_int, default=20, metavar="N",
                       help="print the distance matrix only up to N tasks (default 20)")
     info.set_defaults(func=cmd_info)
 
@@ -205,68 +161,38 @@ def build_parser() -> argparse.ArgumentParser:
                                      "arguments and seed give the same file.")
     where = gen.add_mutually_exclusive_group(required=True)
     where.add_argument("--map", metavar="FILE.map", help="a MovingAI map for the grid")
-    where.add_argument("--size", type=_size, metavar="WxH", help="a random grid of this size")
+    where.add_argument("--size", type=size, metavar="WxH", help="a random grid of this size")
     gen.add_argument("--scen", metavar="FILE.scen",
                      help="with --map: a MovingAI scenario; the depot is the start of its first "
                           "row, the tasks the goals of its rows in order (skipping the depot and "
                           "repeats)")
     gen.add_argument("--blocked-ratio", type=float, default=0.0, metavar="R",
                      help="with --size: block round(R*W*H) random cells (default 0)")
-    gen.add_argument("--tasks", type=_positive_int, required=True, metavar="N")
-    gen.add_argument("--robots", type=_positive_int, required=True, metavar="K")
-    gen.add_argument("--battery", type=_positive_int, required=True, metavar="B",
+    gen.add_argument("--tasks", type=positive_int, required=True, metavar="N")
+    gen.add_argument("--robots", type=positive_int, required=True, metavar="K")
+    gen.add_argument("--battery", type=positive_int, required=True, metavar="B",
                      help="time steps a robot may be out")
-    gen.add_argument("--service-time", type=_non_negative_int, default=2, metavar="S",
+    gen.add_argument("--service-time", type=non_negative_int, default=2, metavar="S",
                      help="steps a robot stays at each task (default 2, the paper's)")
     gen.add_argument("--connectivity", type=int, choices=(4, 8), default=8,
                      help="4 or 8 neighbours (default 8, the paper's)")
     gen.add_argument("--allow-wait", action="store_true",
                      help="let robots wait in a cell (default: no waits, the paper's rule)")
-    gen.add_argument("--conflicts", type=_conflicts, default=("vertex",), metavar="KINDS",
-                     help="collision kinds counted: vertex or vertex,swap (default vertex)")
+    gen.add_argument("--conflicts", type=conflicts, default=PAPER_CONFLICTS, metavar="KINDS",
+                     help="collision rules counted, comma-separated (default "
+                          f"{','.join(PAPER_CONFLICTS)}, the paper's). "
+                          f"{describe().replace('%', '%%')}")
     gen.add_argument("--seed", type=int, metavar="S",
                      help="random seed (required, except with --scen, which draws nothing)")
     gen.add_argument("--name", help="instance name (default describes the arguments)")
     gen.add_argument("--out", metavar="FILE.toml", help="write here (default: stdout)")
     gen.set_defaults(func=cmd_generate)
 
-    for register in EXTRA_COMMANDS:
-        register(sub)
-    return p
-
-
-# Commands contributed by later modules (solve, runs, plot, compare) register here.
-EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    _load_extra_commands()
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        code: int = args.func(args)
-        return code
-    except MrtaError as exc:
-        print(f"mrta {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print(f"mrta {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except MemoryError:
-        print(f"mrta {args.command}: error: out of memory (try a smaller instance, a time "
-              "limit, or another method)", file=sys.stderr)
-        return EXIT_INPUT
-    except BrokenPipeError:
-        return EXIT_OK
-
-
-def _load_extra_commands() -> None:
-    if EXTRA_COMMANDS:
-        return
-    from mrta import commands, export
-
-    EXTRA_COMMANDS.extend([*commands.REGISTER, export.add_parser])
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    p = sub.add_parser("export", help=HELP, description=DESCRIPTION)
+    p.add_argument("instance", help="instance file (TOML, see docs/instance-format.md)")
+    p.add_argument("--format", choices=FORMATS, default="vrplib",
+                   help="output format (default vrplib; the only one so far)")
+    p.add_argument("--out", metavar="FILE.vrp",
+                   help="write here (default: the instance's file name with .vrp, in the "
+                        "current folder)")
+    p.set_defaults(func=cmd_export)

@@ -2,18 +2,19 @@
 
 Prioritised planning with one kind of move only: each robot, in turn, keeps its cells and
 moves and leaves the depot ``d`` steps later, for the least ``d`` that its battery allows and
-that meets none of the robots already placed (vertex and, where counted, swap conflicts). A
+that meets none of the robots already placed (under every collision rule counted). A
 wait at the depot costs nothing (time, not distance) and the depot never counts for
 collisions, so the plan's cost falls by the penalty of every collision removed and never
 rises. Robots no delay can clear keep the delay with the fewest collisions and are left to the
-space-time planner (:func:`mrta.planner.plan_all`), which is exact per robot but far slower.
+space-time planner (:func:`mrta.paths.planner.plan_all`), which is exact per robot but far slower.
 
 This is the "waits at the start are the cheapest repair" of MAPF practice (STYLE.md; Li et al.,
 MAPF-LNS2, AAAI 2022, start their repair from prioritised planning; here the priority order is
 the longest route first, since a long route has the fewest delays to choose from).
 
-Conflicts are tested for all delays of one robot at once: each robot's (t, cell) and
-(t, a, b) events become int64 keys, looked up in the sorted keys of the robots placed so far.
+Conflicts are tested for all delays of one robot at once: the entries each rule keeps of a
+robot (:mod:`mrta.collisions`: (t, cell), (t, a, b)) become int64 keys, and the entries it would
+meet are looked up in the sorted keys of the robots placed so far.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mrta.collisions import Rule
 from mrta.instance import Instance
 
 MAX_DELAYS = 512  # delays tried per robot at most (a battery of 10**9 must not mean 10**9)
@@ -54,48 +56,42 @@ def stagger(inst: Instance, paths: Sequence[Sequence[int]], passes: int = 3
 
 
 class _Robot:
-    """One robot's path with its departure delay, as int64 event keys."""
+    """One robot's path with its departure delay, and the entries it holds under each rule
+    counted, as int64 event keys."""
 
     def __init__(self, inst: Instance, path: Sequence[int]):
         self.path = np.asarray(path, dtype=np.int64)
         self.delay = 0
-        self.cells, depot = inst.grid.size, inst.depot
-        self.t = np.arange(len(self.path), dtype=np.int64)
-        self.off = self.path != depot
-        a, b = self.path[:-1], self.path[1:]
-        self.moving = (a != b) & (a != depot) & (b != depot)
-        self.vertex = inst.vertex_conflicts
-        self.swap = inst.swap_conflicts and _swap_keys_fit(inst, len(self.path))
+        self.cells = inst.grid.size
+        steps = len(self.path) + MAX_DELAYS
+        # per rule: (t, the cells it holds, the cells it would meet), for the rules whose keys
+        # fit int64 for every delay; past that a rule is left to the planner (the validator
+        # counts all)
+        self.entries: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.rules = [r for r in inst.collision_rules if r.keys_fit(steps, self.cells)]
+        for r in self.rules:
+            t, cells = r.entries(self.path, inst.depot)
+            self.entries[r.name] = (t, cells, r.clashes(cells))
         self.slack = max(0, min(inst.battery - (len(self.path) - 1), MAX_DELAYS - 1))
 
-    def vertex_keys(self, delays: np.ndarray) -> np.ndarray:
-        """(delays, cells off the depot): t * cells + cell."""
-        return (self.t[self.off][None, :] + delays[:, None]) * self.cells \
-            + self.path[self.off][None, :]
-
-    def move_keys(self, delays: np.ndarray, reverse: bool = False) -> np.ndarray:
-        """(delays, moves): (t * cells + a) * cells + b, or b before a with ``reverse``."""
-        a, b = self.path[:-1][self.moving], self.path[1:][self.moving]
-        if reverse:
-            a, b = b, a
-        return ((self.t[:-1][self.moving][None, :] + delays[:, None]) * self.cells
-                + a[None, :]) * self.cells + b[None, :]
+    def keys(self, rule: Rule, delays: np.ndarray, met: bool = False) -> np.ndarray:
+        """(delays, entries): the keys of what this robot holds under ``rule``, or with
+        ``met`` of what it would collide with, leaving ``delays`` steps late."""
+        t, held, meets = self.entries[rule.name]
+        return rule.key(t[None, :] + delays[:, None], meets if met else held, self.cells)
 
     def hits(self, others: Sequence[_Robot], delays: np.ndarray) -> np.ndarray:
         """Conflicts with ``others`` (at their delays) for each of ``delays``."""
         hits = np.zeros(len(delays), dtype=np.int64)
         if not others:
             return hits
-        if self.vertex:
-            taken = np.sort(np.concatenate([o.vertex_keys(np.array([o.delay])).ravel()
-                                            for o in others]))
+        for r in self.rules:
+            if not len(self.entries[r.name][0]):
+                continue
+            held = [o.keys(r, np.array([o.delay])).ravel() for o in others if r.name in o.entries]
+            taken = np.sort(np.concatenate(held)) if held else np.zeros(0, dtype=np.int64)
             if taken.size:
-                hits += _count_in(self.vertex_keys(delays), taken)
-        if self.swap and self.moving.any():
-            taken = np.sort(np.concatenate([o.move_keys(np.array([o.delay])).ravel()
-                                            for o in others if o.swap]))
-            if taken.size:  # a swap: another robot moved b -> a over the same step
-                hits += _count_in(self.move_keys(delays, reverse=True), taken)
+                hits += _count_in(self.keys(r, delays, met=True), taken)
         return hits
 
     def conflicts(self, others: Sequence[_Robot]) -> int:
@@ -114,9 +110,3 @@ def _count_in(keys: np.ndarray, taken: np.ndarray) -> np.ndarray:
     found = taken[np.minimum(at, len(taken) - 1)] == keys
     counts: np.ndarray = found.sum(axis=1)
     return counts
-
-
-def _swap_keys_fit(inst: Instance, length: int) -> bool:
-    """Whether (t * cells + a) * cells + b fits int64 for every step of a path this long plus
-    the delays; past that the swap test is left to the planner (the validator counts all)."""
-    return (length + MAX_DELAYS) * inst.grid.size * inst.grid.size < (1 << 62)

@@ -18,7 +18,9 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-TIE_TOL = 1e-6
+from mrta.solution import SOLVED, tol
+from mrta.study.results import instance_key
+
 MIN_DIFFERING = 6  # with n differing pairs the smallest two-sided p is 2 / 2**n: n = 6 gives 0.031
 PAIR_COLUMNS = ["method_a", "method_b", "instances", "pairs", "a_lower", "ties", "b_lower",
                 "a_only_solved", "b_only_solved", "median_diff", "mean_diff", "wilcoxon_w",
@@ -30,15 +32,13 @@ def _runs(table: Any) -> dict[str, dict[str, dict[Any, float | None]]]:
     solution). The first row of a (method, instance, seed) counts."""
     import pandas as pd
 
-    from mrta.harness import instance_key
-
     out: dict[str, dict[str, dict[Any, float | None]]] = {}
     for r in table.to_dict("records"):
         raw = r.get("seed")
         missing = raw is None or raw == "" or (isinstance(raw, float) and math.isnan(raw))
         seed = None if missing else int(float(raw))
         obj = pd.to_numeric(r.get("objective"), errors="coerce")
-        solved = r.get("status") in ("optimal", "feasible") and obj is not None \
+        solved = r.get("status") in SOLVED and obj is not None \
             and not (isinstance(obj, float) and math.isnan(obj))
         runs = out.setdefault(str(r["method"]), {}).setdefault(instance_key(r), {})
         runs.setdefault(seed, float(obj) if solved else None)
@@ -73,7 +73,7 @@ def compare_pair(name_a: str, name_b: str, a: dict[str, dict[Any, float | None]]
                 b_only += 1
             else:
                 diff = x - y
-                diffs.append(0.0 if abs(diff) <= TIE_TOL * max(1.0, abs(y)) else diff)
+                diffs.append(0.0 if abs(diff) <= tol(y) else diff)
     d = np.array(diffs, dtype=float)
     row: dict[str, Any] = {
         "method_a": name_a, "method_b": name_b, "instances": len(instances), "pairs": len(d),

@@ -1,21 +1,19 @@
 """Pictures of an instance (the paper's Figure 1) and of a plan (its Figure 3): the grid with a
 key, each robot's path in its own colour-blind-safe colour with arrows for direction, the visit
-order at each task, waits and collisions. The animation (:mod:`mrta.animate`) draws on the same
+order at each task, waits and collisions. The animation (:mod:`mrta.show.animate`) draws on the same
 figure."""
 
 from __future__ import annotations
 
 from collections import defaultdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from mrta.instance import Instance
+from mrta.show.timeline import Collision, Timeline, timeline
 from mrta.solution import Solution
-
-if TYPE_CHECKING:
-    from mrta.animate import Collision, Timeline
 
 # Okabe & Ito (2008), "Color universal design": eight colours told apart with every common
 # colour-vision deficiency. Robots take the six saturated ones; black is kept for collisions
@@ -178,8 +176,6 @@ def draw(instance: Instance, solution: Solution | None, out: str | Path,
     path with direction arrows, the visit order at its tasks, its waits, and the collisions
     with the time steps they happen. Writes PNG, SVG or PDF by ``out``'s suffix."""
     import matplotlib.pyplot as plt
-
-    from mrta.animate import timeline
 
     fig, ax, legend_ax = plan_figure(instance, numbers)
     w = instance.width

@@ -15,17 +15,17 @@ the step it arrives, and never waits in a task cell.
 from __future__ import annotations
 
 import itertools
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from mrta.collisions import count_collisions, positions
+from mrta.clock import NEVER, Deadline, OutOfTime, now
+from mrta.collisions import Corridor, Rule, Table, positions, total
 from mrta.instance import Instance
-from mrta.routes import PathBook, route_moves
+from mrta.paths.routes import PathBook, route_moves
+from mrta.paths.stagger import stagger
 from mrta.solution import Route, Solution, Status
-from mrta.stagger import stagger
 from mrta.validate import certify
 
 EPS = 1e-7  # per time step: among equal costs, return earlier
@@ -33,82 +33,68 @@ EPS = 1e-7  # per time step: among equal costs, return earlier
 
 @dataclass
 class Reservations:
-    """Cells and edges the other robots hold: occupancy per (t, cell) and moves per t.
+    """What the other robots hold, for each collision rule the instance counts: the table that
+    rule asks for (:mod:`mrta.collisions`: cells at steps, directed edges at steps), one per
+    kind, and the rule's own test of whether a step meets them.
 
-    Occupancy is kept sparse, as the sorted keys ``t * cells + cell`` of every robot off the
-    depot (a million-cell map with a horizon of thousands of steps has billions of (t, cell)
-    pairs, of which the robots hold a few thousand); :meth:`occupancy` spreads them over a
-    search's corridor. The times end two steps after the longest of the other paths (every
-    robot is back on the depot then, and the depot never counts), not at the battery.
-    ``end`` is the first time from which every other robot is on the depot.
+    The times end two steps after the longest of the other paths (every robot is back on the
+    depot then, and the depot never counts), not at the battery. ``end`` is the first time
+    from which every other robot is on the depot.
     """
 
-    keys: np.ndarray  # sorted int64 t * cells + cell, one per robot off the depot at t
+    rules: tuple[Rule, ...]
+    tables: dict[str, Table]  # by what the rules hold: "cells", "edges"
     cells: int  # the grid's size
     horizon: int  # longest path + 2: no robot is off the depot from here on
-    moves: list[list[tuple[int, int]]]  # moves[t]: (a, b) for a robot going a -> b at t
+    depot: int
     end: int = 0
 
     @classmethod
     def of(cls, inst: Instance, paths: Sequence[Sequence[int]]) -> Reservations:
         horizon = max([0, *(len(p) for p in paths)]) + 2
         size = inst.grid.size
-        keys: list[np.ndarray] = []
-        moves: list[list[tuple[int, int]]] = [[] for _ in range(horizon)]
-        for p in paths:
-            arr = np.asarray(p, dtype=np.int64)
-            keep = arr != inst.depot
-            keys.append(np.flatnonzero(keep) * size + arr[keep])
-            for t in range(len(p) - 1):
-                a, b = p[t], p[t + 1]
-                if a != b and a != inst.depot and b != inst.depot:
-                    moves[t].append((a, b))
+        rules = inst.collision_rules
+        tables: dict[str, Table] = {}
+        for r in rules:
+            if r.holds not in tables:
+                tables[r.holds] = r.table(paths, inst.depot, size, horizon)
         end = max([0, *(len(p) - 1 for p in paths)])
-        return cls(np.sort(np.concatenate([np.zeros(0, dtype=np.int64), *keys])), size,
-                   horizon, moves, end)
+        return cls(rules, tables, size, horizon, inst.depot, end)
 
-    def moves_at(self, t: int) -> list[tuple[int, int]]:
-        return self.moves[t] if t < len(self.moves) else []
+    def meets(self, t: int, a: int, b: int) -> int:
+        """Collisions, under every rule counted, of one robot going from a (at t) to b (at
+        t + 1; a == b waits) with the robots held here."""
+        return sum(r.meets(self.tables[r.holds], t, a, b, self.depot) for r in self.rules)
 
-    def occupancy(self, cells: np.ndarray) -> np.ndarray:
-        """``(horizon, len(cells))``: robots in each of ``cells`` (sorted) at each time."""
-        occ = np.zeros((self.horizon, len(cells)), dtype=np.int32)
-        t, cell = np.divmod(self.keys, self.cells)
-        at = np.minimum(np.searchsorted(cells, cell), max(len(cells) - 1, 0))
-        hit = (cells[at] == cell) if len(cells) else np.zeros(len(cell), dtype=bool)
-        np.add.at(occ, (t[hit], at[hit]), 1)
-        return occ
+    def hits(self, path: Sequence[int]) -> int:
+        """Collisions, under every rule counted, of a whole path with the robots held here."""
+        arr = np.asarray(path, dtype=np.int64)
+        return sum(r.path_hits(self.tables[r.holds], arr, self.depot) for r in self.rules)
 
-    def count(self, times: np.ndarray, cells: np.ndarray) -> int:
-        """Robots held at the (time, cell) pairs, summed."""
-        keys = times * self.cells + cells
-        return int((np.searchsorted(self.keys, keys, side="right")
-                    - np.searchsorted(self.keys, keys)).sum())
+    def corridor(self, cells: np.ndarray, local: np.ndarray, nb: np.ndarray) -> list[Corridor]:
+        """Each counted rule's reservations over a search's corridor (``cells`` sorted,
+        ``local`` grid -> corridor cell, ``nb`` corridor neighbours)."""
+        return [r.corridor(self.tables[r.holds], cells, local, nb, self.horizon)
+                for r in self.rules]
 
 
 CORRIDOR = 6  # cells more than this many extra moves off every leg are not searched
 
 
-class OutOfTime(Exception):
-    """A path search passed its deadline before it ended."""
-
-
 def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
-               corridor: int | None = CORRIDOR, deadline: float | None = None) -> list[int]:
+               corridor: int | None = CORRIDOR, deadline: Deadline = NEVER) -> list[int]:
     """The cheapest path for one robot serving ``tasks`` (cells) in this order, given the others:
     distance cost per move plus penalty per collision with them, within the battery.
 
     The search is exact over the cells within ``corridor`` extra moves of some leg's shortest
     path (all cells when None). Raises ``ValueError`` when no path fits the battery, and
-    :class:`OutOfTime` when ``deadline`` (a ``time.perf_counter`` value) passes first.
+    :class:`OutOfTime` when ``deadline`` passes first.
     """
     cells = _corridor_cells(inst, tasks, corridor)
     local = np.full(inst.grid.size + 1, -1, dtype=np.int64)  # index -1 maps -1 to -1
     local[cells] = np.arange(len(cells))
     nb = local[inst.grid.neighbors_of(cells)]
-    occ = others.occupancy(cells)
-    moves = [[(int(local[a]), int(local[b])) for a, b in ms if local[a] >= 0 and local[b] >= 0]
-             for ms in others.moves]
+    hits = others.corridor(cells, local, nb)
     horizon = inst.battery
     if inst.allow_wait:
         # Waiting on the depot until every other robot is back, then driving the shortest legs,
@@ -121,7 +107,7 @@ def plan_route(inst: Instance, tasks: Sequence[int], others: Reservations,
     if not inst.pass_through:
         inside = local[np.asarray(inst.tasks, dtype=np.int64)]
         no_pass = inside[inside >= 0]
-    path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, occ, moves,
+    path = _plan(inst, [int(local[c]) for c in tasks], int(local[inst.depot]), nb, hits,
                  horizon, no_pass, deadline)
     return [int(cells[c]) for c in path]
 
@@ -134,12 +120,13 @@ def _corridor_cells(inst: Instance, tasks: Sequence[int], corridor: int | None) 
     return np.union1d(inst.paths.corridor(itertools.pairwise(stops), corridor), [inst.depot])
 
 
-def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.ndarray,
-          moves_of_others: list[list[tuple[int, int]]], horizon: int,
-          no_pass: np.ndarray | None = None, deadline: float | None = None) -> list[int]:
+def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, hits: list[Corridor],
+          horizon: int,
+          no_pass: np.ndarray | None = None, deadline: Deadline = NEVER) -> list[int]:
     """The dynamic programme over (time, stage, cell) on a (sub)grid given by ``nb``, for
-    routes back on the depot by ``horizon`` (at most the battery). ``occ`` and
-    ``moves_of_others`` may end before it: nobody is off the depot after their end.
+    routes back on the depot by ``horizon`` (at most the battery). ``hits`` are the counted
+    rules' reservations over the corridor (:meth:`Reservations.corridor`); they may end before
+    the horizon: nobody is off the depot after their end.
     ``no_pass``: the task cells (local), under ``tasks.pass_through = false``."""
     s = inst.service_time
     n_cells, n_dirs = nb.shape
@@ -155,11 +142,10 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
     cost[0, depot] = 0.0
     back: list[np.ndarray] = [np.full((m + 1, n_cells), -1, dtype=np.int8)]  # one per step
     pending: dict[int, list[tuple[int, float]]] = {}  # time -> [(stage, cost)]: services ending
-    swap_add = np.zeros((n_cells, n_dirs))
+    move_add = np.zeros((n_cells, n_dirs))  # the penalty of arriving by each move, this step
     depot_nbrs = nb[depot][nb[depot] >= 0]
     best_end, end_t, end_cell = np.inf, -1, -1
 
-    vertex_pen = pen if inst.vertex_conflicts else 0.0
     closed = arrived = None
     if no_pass is not None:
         # at stage k only task k+1's cell may be entered; a robot there serves at once
@@ -169,15 +155,19 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         arrived = (np.arange(m), np.asarray(tasks, dtype=np.int64))
 
     def collide(t: int) -> np.ndarray:
-        return pen * occ[t] if inst.vertex_conflicts and t < len(occ) else zero
+        """The penalty of being in each cell at step t, however the robot got there."""
+        met = [a for a in (h.at(t) for h in hits) if a is not None]
+        if not met:
+            return zero
+        return pen * (met[0] if len(met) == 1 else np.sum(met, axis=0))
 
     for t in range(horizon):
-        if deadline is not None and time.perf_counter() > deadline:
-            raise OutOfTime
+        deadline.check()
         if m and s > 0:  # a service of task k+1 starting now ends at t + s
             for k, j in enumerate(tasks):
                 if np.isfinite(cost[k, j]) and t + s <= horizon:
-                    stay = vertex_pen * float(occ[t + 1 : t + s + 1, j].sum()) + EPS * s
+                    met = sum(h.stay(t + 1, t + s + 1, j) for h in hits)
+                    stay = pen * float(met) + EPS * s
                     pending.setdefault(t + s, []).append((k + 1, float(cost[k, j]) + stay))
         # back onto the depot from a neighbour: the route ends (every task served)
         if depot_nbrs.size:
@@ -196,16 +186,13 @@ def _plan(inst: Instance, tasks: list[int], depot: int, nb: np.ndarray, occ: np.
         gathered = leaving[:, src]  # (stages, cells, dirs): the cost where we would come from
         gathered[:, ~valid] = np.inf
         gathered += dc
-        if inst.swap_conflicts and t < len(moves_of_others) and moves_of_others[t]:
-            touched = []
-            for a, b in moves_of_others[t]:  # another robot goes a -> b; our b -> a crosses it
-                slot = np.flatnonzero(nb[a] == b)
-                if slot.size:
-                    swap_add[a, slot[0]] += pen
-                    touched.append((a, int(slot[0])))
-            gathered += swap_add[None]
+        touched = [slot for h in hits for slot in h.moves(t)]
+        if touched:  # the moves that meet another robot's (a swap crosses its edge)
             for a, d in touched:
-                swap_add[a, d] = 0.0
+                move_add[a, d] += pen
+            gathered += move_add[None]
+            for a, d in touched:
+                move_add[a, d] = 0.0
         step = collide(t + 1) + EPS
         arg = gathered.argmin(axis=2)
         new = np.take_along_axis(gathered, arg[:, :, None], axis=2)[:, :, 0] + step[None, :]
@@ -287,12 +274,12 @@ def trace_back(nb: np.ndarray, depot: int, s: int, back: list[np.ndarray], end_t
 
 def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
              paths: Sequence[Sequence[int]] | None = None, rounds: int = 3,
-             deadline: float | None = None) -> list[list[int]]:
+             deadline: Deadline = NEVER) -> list[list[int]]:
     """Paths for all routes (task cells in order): start from ``paths`` (or plan robot by robot
     against those already planned), then re-plan each robot against all others, the most
     colliding first, while the total cost (moves and collisions) falls.
 
-    With ``deadline`` (a ``time.perf_counter`` value), a re-planning starts only while the
+    With ``deadline``, a re-planning starts only while the
     previous one's duration still fits before it, and one still under way at the deadline
     is dropped: the paths so far are returned (every path is always complete; collisions
     left are counted by the validator, not hidden).
@@ -312,9 +299,9 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
             moves = int(np.count_nonzero(np.diff(np.asarray(current[k]))))
             if moves == shortest[k] and hits[k] == 0:
                 continue  # nothing to gain: shortest moves, nobody hit
-            if deadline is not None and time.perf_counter() + last > deadline:
+            if deadline.left() < last:
                 return current
-            started = time.perf_counter()
+            started = now()
             rest = current[:k] + current[k + 1 :]
             try:
                 trial = plan_route(inst, routes[k], Reservations.of(inst, rest),
@@ -326,7 +313,7 @@ def plan_all(inst: Instance, routes: Sequence[Sequence[int]],
             if c < best - 1e-9:
                 current, best, improved = candidate, c, True
                 hits = collisions_per_robot(inst, current)
-            last = time.perf_counter() - started
+            last = now() - started
         if not improved or total_collisions(inst, current) == 0:
             break
     return current
@@ -336,25 +323,18 @@ def collisions_per_robot(inst: Instance, paths: Sequence[Sequence[int]]) -> list
     """Each robot's collisions with all the others (one reservation table for all: a robot's
     own cells count once each against it, its own moves never cross themselves)."""
     everyone = Reservations.of(inst, paths)
-    own = (lambda p: sum(c != inst.depot for c in p)) if inst.vertex_conflicts else (
-        lambda p: 0)
+    depot = inst.depot
+
+    def own(p: Sequence[int]) -> int:
+        arr = np.asarray(p, dtype=np.int64)
+        return sum(r.self_hits(arr, depot) for r in everyone.rules)
+
     return [own_collisions(inst, p, everyone) - own(p) for p in paths]
 
 
 def own_collisions(inst: Instance, path: Sequence[int], others: Reservations) -> int:
-    """Collisions of one path with the reserved cells and edges of the others."""
-    arr = np.asarray(path, dtype=np.int64)
-    n = 0
-    if inst.vertex_conflicts:
-        times = np.arange(len(arr))
-        keep = arr != inst.depot
-        n += others.count(times[keep], arr[keep])
-    if inst.swap_conflicts:
-        for t in range(len(path) - 1):
-            moves = others.moves_at(t)
-            if moves and path[t] != path[t + 1]:
-                n += moves.count((path[t + 1], path[t]))
-    return n
+    """Collisions of one path with what the others hold, under every rule counted."""
+    return others.hits(path)
 
 
 def joint_cost(inst: Instance, paths: Sequence[Sequence[int]]) -> float:
@@ -364,14 +344,14 @@ def joint_cost(inst: Instance, paths: Sequence[Sequence[int]]) -> float:
 
 
 def total_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
-    vertex, swap = count_collisions(positions(paths, inst.depot), inst.depot, inst.conflicts)
-    return vertex + swap
+    return total(positions(paths, inst.depot), inst.depot, inst.conflicts)
 
 
 def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
-                     book: PathBook | None = None, deadline: float | None = None) -> Solution:
+                     book: PathBook | None = None,
+                     deadline: Deadline | float | None = None) -> Solution:
     """Routes (task points 1..n, in order) along shortest legs, departures staggered where
-    waits are allowed (:mod:`mrta.stagger`), re-planned by the space-time planner where they
+    waits are allowed (:mod:`mrta.paths.stagger`), re-planned by the space-time planner where they
     still collide (until ``deadline``, a ``time.perf_counter`` value, if
     given); checked by the validator (objective = its cost)."""
     book = book or PathBook(inst)
@@ -380,6 +360,6 @@ def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: st
     if total_collisions(inst, paths):
         paths = stagger(inst, paths)  # waits at the depot first: free, and cheap to find
     if total_collisions(inst, paths):
-        paths = plan_all(inst, cells, paths, deadline=deadline)
+        paths = plan_all(inst, cells, paths, deadline=Deadline.of(deadline))
     return certify(inst, Solution(inst.name, method, Status.FEASIBLE, [
         Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))

@@ -1,8 +1,8 @@
-"""Pricing for the routing master: the elementary shortest path with the battery as resource,
-relaxed to ng-routes (Baldacci, Mingozzi, Roberti 2011), by labelling.
+"""Pricing for the route master (:mod:`exact.route_master`): the elementary shortest path with
+the battery as resource, relaxed to ng-routes (Baldacci, Mingozzi, Roberti 2011), by labelling.
 
 A route is depot -> tasks -> depot; its time is moves plus service (exactly
-:func:`mrta.routes.route_time`), at most the battery. Given the master's duals, an arc i -> j
+:func:`mrta.paths.routes.route_time`), at most the battery. Given the master's duals, an arc i -> j
 costs ``distance_cost * d[i, j]`` minus the dual of task j (and of any branching row on the
 edge); a route starts at ``fixed_cost`` minus the fleet row's dual. The pricing problem is the
 cheapest such route.

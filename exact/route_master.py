@@ -1,5 +1,6 @@
-"""The routing master as a linear programme over routes, kept alive in HiGHS (highspy) while
-columns are added and branching rows are switched on and off.
+"""The route master of branch-and-price: the routing relaxation as a linear programme over
+routes, kept alive in HiGHS (highspy) while columns are added and branching rows are switched on
+and off.
 
     min  sum_r c_r x_r
     s.t. sum_r a_jr x_r = 1           every task j once (a_jr: visits of j by route r)
@@ -8,7 +9,7 @@ columns are added and branching rows are switched on and off.
          x >= 0
 
 Route r costs ``fixed_cost + distance_cost * moves`` along shortest legs (exactly
-:func:`mrta.routes.route_time`'s legs). One artificial column per task, at a cost above any
+:func:`mrta.paths.routes.route_time`'s legs). One artificial column per task, at a cost above any
 incumbent, keeps every node's LP feasible; a node whose bound reaches the incumbent is pruned
 whether or not it uses them.
 """
@@ -16,11 +17,12 @@ whether or not it uses them.
 from __future__ import annotations
 
 import itertools
-import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from mrta.clock import Deadline
 
 Edge = tuple[int, int]
 
@@ -57,17 +59,18 @@ class NodeRows:
 
 class RouteMaster:
     def __init__(self, d: np.ndarray, fixed_cost: float, distance_cost: float, n_tasks: int,
-                 big: float, threads: int | None = None):
+                 big: float, threads: int | None = None, log: bool = False):
         import highspy
 
-        from milp.solver import quiet
+        from mrta.milp.solver import quiet
 
+        self.log = log
         self.d = d
         self.fixed_cost, self.distance_cost = float(fixed_cost), float(distance_cost)
         self.n = n_tasks
-        with quiet(True):  # HiGHS prints a banner from C++ when it starts
+        with quiet(not log):  # HiGHS prints a banner from C++ when it starts
             h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h.setOptionValue("output_flag", log)
         # re-solved from the last basis after every change: presolve would throw it away
         h.setOptionValue("presolve", "off")
         h.setOptionValue("solver", "simplex")
@@ -251,15 +254,14 @@ class RouteMaster:
                 self._row_for(e)
         basis = self.h.getBasis()
         values = []
-        end = time.perf_counter() + time_limit
+        end = Deadline.within(time_limit)
         for child in children:
-            left = end - time.perf_counter()
-            if child is None or left <= 0:
+            if child is None or end.passed():
                 values.append(self.inf)
                 continue
             self.set_node(child)
             self.h.setBasis(basis)  # each child from the parent's basis
-            ok = self.solve(left)
+            ok = self.solve(end.left())
             values.append(float(self.h.getInfo().objective_function_value) if ok else self.inf)
         self.set_node(parent)
         self.h.setBasis(basis)
@@ -299,12 +301,12 @@ class RouteMaster:
         pool, a heuristic for an incumbent), or None."""
         import highspy
 
-        from milp.solver import quiet
+        from mrta.milp.solver import quiet
 
         m = len(self.routes)
-        with quiet(True):
+        with quiet(not self.log):
             h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h.setOptionValue("output_flag", self.log)
         h.setOptionValue("time_limit", max(0.05, time_limit))
         h.setOptionValue("objective_bound", float(cutoff))
         h.addVars(m, np.zeros(m), np.ones(m))

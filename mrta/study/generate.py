@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from mrta.collisions import PAPER_CONFLICTS
 from mrta.errors import MAX_STEPS, InstanceError
 from mrta.grid import UNREACHABLE, Grid, shortest_paths
 from mrta.instance import Instance
@@ -30,7 +31,7 @@ def generate_instance(*, tasks: int, robots: int, battery: int, seed: int,
                       map_path: str | Path | None = None, scen_path: str | Path | None = None,
                       size: tuple[int, int] | None = None,
                       blocked_ratio: float = 0.0, service_time: int = 2, connectivity: int = 8,
-                      allow_wait: bool = False, conflicts: Sequence[str] = ("vertex",),
+                      allow_wait: bool = False, conflicts: Sequence[str] = PAPER_CONFLICTS,
                       fixed_cost: float = 60.0, distance_cost: float = 2.0,
                       penalty: float = 0.6, name: str | None = None) -> Instance:
     """A random instance on a MovingAI map or on a ``size = (width, height)`` random grid, or
@@ -151,7 +152,7 @@ def _fleet_cannot_serve(inst: Instance) -> str:
     """Why no plan found cheaply serves every task with the fleet ('' when one does)."""
     if inst.robots >= inst.n_tasks:
         return ""  # one robot per task: each task alone fits the battery (the reader checks)
-    from mrta.routes import optimal_split
+    from mrta.paths.routes import optimal_split
 
     for order in _orders(inst):
         if len(optimal_split(inst, order)) <= inst.robots:

@@ -11,11 +11,11 @@ up to ``MAX_TASKS`` tasks.
 from __future__ import annotations
 
 import itertools
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from mrta.clock import Deadline
 from mrta.instance import Instance
 
 MAX_TASKS = 16
@@ -56,10 +56,10 @@ def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
 
 
 def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None = None,
-                    deadline: float | None = None) -> RoutingOptimum:
+                    deadline: Deadline | float | None = None) -> RoutingOptimum:
     """The exact routing relaxation (see the module docstring); ``tours`` reuses the result
-    of :func:`subset_tours`. Past ``deadline`` (a ``time.perf_counter()`` instant) it stops
-    with ``TimeoutError``.
+    of :func:`subset_tours`. Past ``deadline`` it stops with
+    :class:`mrta.clock.OutOfTime`.
 
     Dynamic programming over task subsets, one layer of subsets of equal size at a time, each
     subset split into the tour holding its lowest task and the rest (so every partition is
@@ -67,6 +67,7 @@ def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None 
     are robots, again with the number of tours as a dimension.
     """
     n = inst.n_tasks
+    clock = Deadline.of(deadline)
     if n > MAX_TASKS:
         raise ValueError(f"the routing relaxation enumerates subsets: {n} tasks is more than "
                          f"{MAX_TASKS}")
@@ -79,7 +80,7 @@ def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None 
     best[0] = 0.0
     choice = np.zeros(full, dtype=np.int64)
     for k in range(1, n + 1):  # a layer needs only the smaller ones: made one at a time
-        masks, subs, starts = _layer(n, k, feasible, deadline)
+        masks, subs, starts = _layer(n, k, feasible, clock)
         _relax(best, best, choice, masks, subs, starts, cost)
     fleet = min(inst.robots, n)
     if np.isfinite(best[full - 1]) and _count(choice, full - 1) <= fleet:
@@ -89,7 +90,7 @@ def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None 
     best_r[0, 0] = 0.0
     choice_r = np.zeros((fleet + 1, full), dtype=np.int64)
     for k in range(1, n + 1):
-        masks, subs, starts = _layer(n, k, feasible, deadline)
+        masks, subs, starts = _layer(n, k, feasible, clock)
         for r in range(1, fleet + 1):
             _relax(best_r[r - 1], best_r[r], choice_r[r], masks, subs, starts, cost)
     r = int(np.argmin(best_r[:, full - 1]))
@@ -99,16 +100,11 @@ def routing_optimum(inst: Instance, tours: tuple[np.ndarray, np.ndarray] | None 
                     [full - 1])
 
 
-def _check(deadline: float | None) -> None:
-    if deadline is not None and time.perf_counter() > deadline:
-        raise TimeoutError("the routing relaxation ran out of time")
-
-
 def _layer(n: int, k: int, feasible: np.ndarray,
-           deadline: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           deadline: Deadline) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every subset M of k tasks with each feasible tour T in M holding M's lowest task:
     (M per pair, T per pair, where each M's pairs start); pairs grouped by M."""
-    _check(deadline)
+    deadline.check()
     combos = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)  # ascending
     masks = (np.int64(1) << combos).sum(axis=1)
     low = np.int64(1) << combos[:, 0]

@@ -11,11 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from mrta.errors import MrtaError
+from mrta.solution import SOLVED, tol
+from mrta.study.results import with_gaps
 
 METHOD_COLOURS = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#000000",
                   "#F0E442")
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
-SOLVED = ("optimal", "feasible")
 
 
 def _plt() -> Any:
@@ -46,24 +47,6 @@ def read_table(path: str, needed: list[str], made_by: str = "mrta runs") -> Any:
     return table
 
 
-def with_gaps(table: Any, reference: Mapping[str, float] | None) -> Any:
-    """The table with ``best_bound`` and ``gap`` (a fraction) recomputed per row from the
-    table's own bounds and optima and ``reference`` ({instance name: bound})."""
-    import pandas as pd
-
-    from mrta import harness
-
-    t = table.copy()
-    rows = t.to_dict("records")
-    if reference:
-        harness.check_reference(rows, reference)
-    bounds = harness.best_bounds(rows, reference)
-    keys = [harness.instance_key(r) for r in rows]
-    t["best_bound"] = [bounds.get(k) for k in keys]
-    t["gap"] = [harness.gap(r.get("objective") if r.get("status") in SOLVED else None,
-                            bounds.get(k)) for r, k in zip(rows, keys, strict=True)]
-    t["gap"] = pd.to_numeric(t["gap"], errors="coerce")
-    return t
 
 
 def natural_key(name: Any) -> list[Any]:
@@ -116,7 +99,7 @@ def convergence(table: Any, out: str | Path, reference: Mapping[str, float] | No
         if not len(b):
             continue
         bound = float(b.iloc[0])
-        reached = (t.loc[t["instance"] == name, "objective"] <= bound * (1 + 1e-6) + 1e-9).sum()
+        reached = (t.loc[t["instance"] == name, "objective"] <= bound + tol(bound)).sum()
         optimum = bool(reached) or (reference is not None and name in reference)
         what = "optimum" if optimum else "best proven bound"
         ax.axhline(bound, color=METHOD_COLOURS[2], lw=1.8, ls=":", zorder=5,

@@ -1,0 +1,126 @@
+"""Commands that show a plan: draw, animate, steps."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mrta.cli.args import EXIT_OK, Commands, check_out, positive_float, positive_int
+from mrta.instance import Instance, read_instance
+from mrta.show import animate
+from mrta.show.draw import draw
+from mrta.show.timeline import check_plan, timeline, write_steps
+from mrta.solution import Solution, read_solution
+
+
+def _read_plan(args: argparse.Namespace) -> tuple[Instance, Solution]:
+    """The instance and the solution, checked: an infeasible plan is one line, exit 2."""
+    inst = read_instance(args.instance)
+    sol = read_solution(args.solution)
+    check_plan(inst, sol, args.solution)
+    return inst, sol
+
+
+def _plan_parsers(sub: Commands) -> None:
+    """'draw', 'animate' and 'steps'."""
+    dr = sub.add_parser("draw", help="draw an instance and optionally a solution's paths",
+                        description=(
+        "Draw the grid with a key (depot: gray with a black frame; tasks: pale amber; blocked "
+        "cells: dark gray) and, with a solution, each robot's path in its own colour-blind-safe "
+        "colour (Okabe-Ito) with arrows for direction, the visit order at each task (1, 2, ... "
+        "per robot), waits (w = steps) and collisions (X, with their time steps). The solution "
+        "is checked first: an infeasible one is refused with its first violation (exit 2; "
+        "'mrta check' lists them all)."))
+    dr.add_argument("instance", help="instance file (TOML)")
+    dr.add_argument("solution", nargs="?", help="solution file (JSON), optional")
+    dr.add_argument("--out", required=True, metavar="FILE.png", help="PNG, SVG or PDF file")
+    dr.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
+                    help="write each cell's serial number (default: on grids up to 400 cells)")
+    dr.set_defaults(func=cmd_draw)
+
+    an = sub.add_parser(
+        "animate", help="a plan as a movie: one frame per time step (GIF, MP4 or HTML)",
+        description="Animate a solution one frame per time step: obstacles, depot and tasks "
+                    "(a task turns gray with its visit order once served), each robot in its "
+                    "own colour-blind-safe colour (Okabe-Ito) with a short trail and its whole "
+                    "route faint, what each robot does, collisions marked where and when they "
+                    "happen, a time counter and the running cost (fixed cost per robot that "
+                    "has left + distance cost per move so far + penalty per collision so "
+                    "far). The solution is checked first: an infeasible one is refused with "
+                    "its first violation (exit 2; 'mrta check' lists them all).",
+        epilog="Formats by --out's suffix: .gif (Pillow), .mp4 (needs ffmpeg on PATH), .html "
+               "(one self-contained page with a slider). A plan longer than --max-frames "
+               "steps is drawn at evenly spaced steps, and the command says so. Example: mrta "
+               "animate instances/paper/li2017-open.toml reports/paper/exact.json --out plan.gif")
+    an.add_argument("instance", help="instance file (TOML)")
+    an.add_argument("solution", help="solution file (JSON)")
+    an.add_argument("--out", required=True, metavar="plan.gif|plan.mp4|plan.html",
+                    help="GIF, MP4 or HTML file")
+    an.add_argument("--fps", type=positive_int, default=4,
+                    help="frames (time steps) per second (default 4)")
+    an.add_argument("--max-frames", type=positive_int, default=500, metavar="N",
+                    help="at most N frames; a longer plan is drawn at N evenly spaced steps "
+                         "(default 500)")
+    an.add_argument("--dpi", type=positive_float, default=80.0,
+                    help="pixels per inch of the frames (default 80)")
+    an.set_defaults(func=cmd_animate)
+
+    st = sub.add_parser(
+        "steps", help="a plan step by step as CSV: robot, t, cell, row, column, event, task",
+        description="Write one CSV row per used robot and time step, from t = 0 at the depot "
+                    "to its return: robot (1-based, in the solution's route order), t, cell "
+                    "(serial number), row and column (0-based), event (start: at the depot at "
+                    "t = 0; move; wait; serve: a service step; return: the step back onto the "
+                    "depot) and task (the task's serial number on the step that arrives at it "
+                    "and on its service steps, else empty). Robots that never leave the depot "
+                    "have no rows. The solution is checked first.")
+    st.add_argument("instance", help="instance file (TOML)")
+    st.add_argument("solution", help="solution file (JSON)")
+    st.add_argument("--out", metavar="steps.csv", help="write here (default: stdout)")
+    st.set_defaults(func=cmd_steps)
+
+
+def cmd_draw(args: argparse.Namespace) -> int:
+
+    out = check_out(args.out, (".png", ".svg", ".pdf"))
+    if args.solution:
+        inst, sol = _read_plan(args)
+        draw(inst, sol, out, numbers=args.numbers)
+    else:
+        draw(read_instance(args.instance), None, out, numbers=args.numbers)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+
+    check_out(args.out, animate.FORMATS)
+    animate.check_writer(args.out)
+    inst, sol = _read_plan(args)
+    horizon = timeline(inst, sol).horizon
+    if horizon > args.max_frames:
+        every = (horizon - 1) / max(1, args.max_frames - 1)
+        print(f"note: the plan has {horizon} time steps, more than --max-frames "
+              f"{args.max_frames}: drawing {args.max_frames} evenly spaced steps (about every "
+              f"{every:.3g}); --max-frames {horizon} draws every step", file=sys.stderr)
+    steps = animate.animate(inst, sol, args.out, fps=args.fps, max_frames=args.max_frames,
+                            dpi=args.dpi)
+    print(f"wrote {args.out}: {len(steps)} frames, t = 0..{horizon - 1}, {args.fps} fps",
+          file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_steps(args: argparse.Namespace) -> int:
+
+    if args.out:
+        check_out(args.out, (".csv",))
+    inst, sol = _read_plan(args)
+    write_steps(timeline(inst, sol), args.out)
+    if args.out:
+        print(f"wrote {args.out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def add_parsers(sub: Commands) -> None:
+    """Draw, animate and steps."""
+    _plan_parsers(sub)

@@ -1,0 +1,102 @@
+"""The one clock of every solver: a run's :class:`Budget`, the :class:`Deadline` that each loop
+checks, and the one exception, :class:`OutOfTime`, that a search raises when its deadline has
+passed.
+
+The habit it serves: every loop that can run long calls ``deadline.check()`` (or tests
+``deadline.passed()`` where it has something to hand back), so "does this loop answer to the
+clock?" is a search for one name. Time is ``time.perf_counter()`` seconds throughout.
+
+How a run's time is shared between its phases is written here too, once, so that a reader sees
+every share side by side (the solvers name them; nothing else splits a budget).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+# -- how solvers share their budget (fractions of the time limit, from the run's start) -------
+
+ROUTING_END = 0.75  # hga and the peers: the routing search is done by here; the paths get the rest
+PLANNING_END = 0.95  # hga: the collision-aware paths are done by here; the last check the rest
+INCUMBENT_SHARE = 0.15  # exact beyond the subset master: hga's incumbent gets at most this share
+
+
+class OutOfTime(Exception):
+    """A search passed its deadline before it ended (what it has so far is the caller's)."""
+
+
+def now() -> float:
+    """The clock every solver reads: ``time.perf_counter()`` seconds."""
+    return time.perf_counter()
+
+
+@dataclass(frozen=True, slots=True)
+class Deadline:
+    """A moment on :func:`now`'s clock, or never (``at = None``)."""
+
+    at: float | None = None
+
+    @classmethod
+    def never(cls) -> Deadline:
+        return cls(None)
+
+    @classmethod
+    def within(cls, seconds: float | None) -> Deadline:
+        """``seconds`` from now (None: never)."""
+        return cls(None if seconds is None else now() + seconds)
+
+    @classmethod
+    def of(cls, at: float | Deadline | None) -> Deadline:
+        """A deadline from a moment (a float on :func:`now`'s clock), a deadline, or None."""
+        return at if isinstance(at, Deadline) else cls(at)
+
+    def left(self) -> float:
+        """Seconds until the deadline (negative once passed; ``inf`` for never)."""
+        return math.inf if self.at is None else self.at - now()
+
+    def seconds(self) -> float | None:
+        """Seconds left, at least 0, or None for never: what a solver's own time limit takes."""
+        return None if self.at is None else max(0.0, self.at - now())
+
+    def passed(self) -> bool:
+        return self.at is not None and now() >= self.at
+
+    def check(self) -> None:
+        """Raise :class:`OutOfTime` once the deadline has passed."""
+        if self.at is not None and now() >= self.at:
+            raise OutOfTime("the time limit ran out")
+
+    def earlier(self, other: Deadline | float | None) -> Deadline:
+        """The earlier of this deadline and ``other``."""
+        o = Deadline.of(other)
+        if o.at is None:
+            return self
+        return o if self.at is None or o.at < self.at else self
+
+
+NEVER = Deadline.never()  # the default of every ``deadline`` parameter
+
+
+@dataclass(frozen=True, slots=True)
+class Budget:
+    """One run's wall-clock budget: ``limit`` seconds (None: none) from ``start``."""
+
+    start: float
+    limit: float | None
+
+    @classmethod
+    def starting_now(cls, limit: float | None) -> Budget:
+        return cls(now(), limit)
+
+    @property
+    def deadline(self) -> Deadline:
+        return self.share(1.0)
+
+    def share(self, fraction: float) -> Deadline:
+        """The moment ``fraction`` of the limit after the start (never, without a limit)."""
+        return Deadline(None if self.limit is None else self.start + fraction * self.limit)
+
+    def elapsed(self) -> float:
+        return now() - self.start

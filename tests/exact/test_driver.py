@@ -1,0 +1,134 @@
+"""The one driver: both routing masters give every proven optimum, and the one leaf goes on to
+the restricted MILP where conflict-based search gives up, beyond 16 tasks as below."""
+
+from __future__ import annotations
+
+import csv
+import tomllib
+
+import numpy as np
+import pytest
+from conftest import INSTANCES
+
+import mrta
+from mrta.clock import Deadline, OutOfTime
+from mrta.exact.driver import STRATEGIES, solve_with
+from mrta.instance import instance_from_dict
+from mrta.solution import Status
+
+
+def proven_optima() -> dict[str, float]:
+    """instances/optima.csv and the rule variants' instances/variants/optima.csv."""
+    found: dict[str, float] = {}
+    for table in (INSTANCES / "optima.csv", INSTANCES / "variants" / "optima.csv"):
+        with open(table) as f:
+            found.update({row["instance"]: float(row["optimum"]) for row in csv.DictReader(f)})
+    return found
+
+
+@pytest.mark.parametrize("name", sorted(proven_optima()))
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_both_routing_masters_prove_every_known_optimum(strategy, name):
+    inst = mrta.read_instance(sorted(INSTANCES.glob(f"**/{name}.toml"))[0])
+    sol = solve_with(strategy, inst, time_limit=60)
+    assert sol.status == Status.OPTIMAL and sol.proof == "decomposition"
+    assert sol.objective == pytest.approx(proven_optima()[name])
+    assert sol.stats["routing_master"] == strategy
+    assert mrta.validate(inst, sol).feasible
+
+
+# 17 tasks on two rings, each reached from the depot only through one gate cell. The battery
+# (16) is exactly one ring's tour, so there are two robots, one a ring (routing value
+# 2 x 60 + 2 x 2 x 16 = 184); without waits both are on the gate at t = 1 and again at t = 15:
+# two collisions that no plan avoids, 185.2 (conflict-based search proves it too).
+TWO_RINGS = """
+name = "two-rings-6x7"
+[grid]
+width = 6
+height = 7
+connectivity = 4
+rows = ["@.....", "@.@@@.", "@.....", "..@@@@", "@.....", "@.@@@.", "@....."]
+[depot]
+cell = 19
+[tasks]
+cells = [8, 2, 4, 6, 12, 18, 16, 15, 3, 32, 39, 41, 42, 36, 30, 28, 27]
+service_time = 0
+[robots]
+count = 17
+battery = 16
+[motion]
+allow_wait = false
+"""
+
+
+def test_beyond_16_tasks_a_partition_the_search_gives_up_on_goes_to_the_restricted_milp(
+        monkeypatch):
+    import mrta.exact.leaf as leaf
+    from mrta.exact.cbs import GiveUp
+
+    built: list[int] = []
+    real_build = leaf.build
+
+    def spy(inst, **kwargs):
+        built.append(sum(len(s) for s in kwargs["assignment"]))
+        return real_build(inst, **kwargs)
+
+    def gives_up(*args, **kwargs):
+        raise GiveUp("test")
+
+    monkeypatch.setattr(leaf, "settle", gives_up)
+    monkeypatch.setattr(leaf, "build", spy)
+    inst = instance_from_dict(tomllib.loads(TWO_RINGS))
+    assert inst.n_tasks == 17
+    sol = solve_with("branch-and-price", inst, time_limit=60)
+    assert built == [17] and sol.stats["milp_calls"] == 1 and sol.stats["cbs_gave_up"] >= 1
+    assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(185.2)
+    assert (sol.robots_used, sol.collisions) == (2, 2) and mrta.validate(inst, sol).feasible
+
+
+def test_log_reaches_the_restricted_milp(monkeypatch):
+    """``log`` is passed to HiGHS in the leaf's MILP (here on the 4-task instance of
+    test_exact where the search is made to give up)."""
+    from test_exact import WAIT_AT_DEPOT, from_toml
+
+    import mrta.exact.leaf as leaf
+    from mrta.exact.cbs import GiveUp
+
+    logs: list[bool] = []
+    real = leaf.solve_model
+
+    def spy(model, **kwargs):
+        logs.append(kwargs["log"])
+        return real(model, **{**kwargs, "log": False})
+
+    def gives_up(*args, **kwargs):
+        raise GiveUp("test")
+
+    monkeypatch.setattr(leaf, "settle", gives_up)
+    monkeypatch.setattr(leaf, "solve_model", spy)
+    sol = solve_with("subset", from_toml(WAIT_AT_DEPOT), log=True)
+    assert logs and all(logs) and sol.status == Status.OPTIMAL
+
+
+def test_the_order_enumeration_answers_to_the_clock():
+    """candidate_orders used to run past the time limit (100 tasks); a passed deadline now
+    stops it with the clock's OutOfTime."""
+    from mrta.exact.cbs import candidate_orders
+
+    rng = np.random.default_rng(0)
+    pts = rng.integers(0, 30, size=(11, 2))
+    d = np.abs(pts[:, None, :] - pts[None, :, :]).sum(axis=2)
+    with pytest.raises(OutOfTime):
+        candidate_orders(d, range(1, 11), 10**6, Deadline(0.0))
+    assert candidate_orders(d, range(1, 4), 0, Deadline.never())
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_both_routing_masters_prove_that_no_routing_fits_the_battery_and_fleet(strategy):
+    """Three corner tasks, one robot, a battery for two of them at most: infeasible, proven
+    (branch-and-price: the root's bound exceeds the dearest routing of one robot)."""
+    inst = instance_from_dict(tomllib.loads(
+        'name = "tri"\n[grid]\nwidth = 3\nheight = 3\nblocked = []\n[depot]\ncell = 5\n'
+        '[tasks]\ncells = [1, 3, 9]\n[robots]\ncount = 1\nbattery = 11\n'))
+    sol = solve_with(strategy, inst)
+    assert sol.status == Status.INFEASIBLE and sol.routes == [] and sol.bound is None
