@@ -1,10 +1,21 @@
-"""The command line, run as a user runs it: a subprocess, its output and its exit status."""
+"""The command line, run as a user runs it: its output and its exit status.
+
+Most tests call the console script's own ``main`` in this process, with its output captured
+(a process start costs a second, most of it importing numba and scipy, and there are over 80
+of them); the tests of what only a real process shows (the entry point, a solver's banner
+written to file descriptor 1, Ctrl-C) run ``python -m mrta``. An exception that escapes
+``main`` is printed as the traceback a user would see, with exit status 1.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
 import subprocess
 import sys
+import traceback
 from pathlib import Path
 
 import pytest
@@ -12,9 +23,37 @@ from conftest import DATA, PAPER, SMALL, shared_map
 from test_instance import BAD_FILES
 
 
-def mrta(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "mrta", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+def mrta(*args: str | Path, cwd: Path | None = None,
+         process: bool = False) -> subprocess.CompletedProcess[str]:
+    argv = [str(a) for a in args]
+    if process:
+        return subprocess.run([sys.executable, "-m", "mrta", *argv], capture_output=True,
+                              text=True, cwd=cwd, timeout=300)
+    from mrta.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as stop:  # argparse's --help, --version and usage errors
+                code = stop.code if isinstance(stop.code, int) else int(stop.code is not None)
+            except Exception:
+                traceback.print_exc()
+                code = 1
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(argv, code, out.getvalue(), err.getvalue())
+
+
+def test_the_console_entry_point_runs_as_a_process():
+    out = mrta("info", PAPER, process=True)
+    assert out.returncode == 0 and "17 x 17, 289 free cells" in out.stdout, out.stderr
+    bad = mrta("info", DATA / "bad" / sorted(BAD_FILES)[0], process=True)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_help_lists_every_command():
@@ -152,7 +191,7 @@ def test_solve_writes_a_checked_solution(tmp_path):
 
 def test_solve_milp_proves_a_small_optimum_and_prints_no_solver_banner(tmp_path):
     inst = Path(__file__).parent.parent / "instances/small/detour-4x4.toml"
-    out = mrta("solve", inst, "--method", "milp", "--out", tmp_path / "m.json")
+    out = mrta("solve", inst, "--method", "milp", "--out", tmp_path / "m.json", process=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.splitlines()[0] == "detour-4x4: milp"
     assert "status       optimal" in out.stdout and "cost         140" in out.stdout

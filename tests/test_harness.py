@@ -154,8 +154,9 @@ def test_a_local_dask_cluster_gives_the_rows_of_a_local_run(tmp_path):
     assert read(tmp_path / "a" / "r.csv") == read(tmp_path / "b" / "r.csv")
 
 
-def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
+def test_an_unreachable_scheduler_is_one_clear_error(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed", reason="the dist extra (dask[distributed])")
+    monkeypatch.setattr(harness, "SCHEDULER_TIMEOUT_S", 1)
     with pytest.raises(MrtaError, match="cannot reach the Dask scheduler"):
         harness.compare([CORRIDOR], ["hga"], [1], tmp_path / "r.csv",
                         scheduler="tcp://127.0.0.1:9", progress=False)

@@ -51,6 +51,8 @@ STAT_COLUMNS = ["variables", "constraints", "build_s", "compile_s", "solve_s", "
                 "generations", "best_generation", "iterations", "milp_calls"]
 RUNTIME_COLUMNS = ["runtime_s", "build_s", "compile_s", "solve_s"]
 
+SCHEDULER_TIMEOUT_S = 10  # how long --scheduler waits for the Dask scheduler to answer
+
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -315,7 +317,7 @@ def _run_dask(todo: list[RunSpec], record: Callable[[dict[str, Any]], None], add
     except ImportError:
         raise MrtaError("--scheduler needs Dask: pip install 'mrta[dist]'") from None
     try:
-        client = Client(address, timeout="10s")
+        client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
     except OSError as exc:
         raise MrtaError(f"--scheduler {address}: cannot reach the Dask scheduler ({exc})") \
             from None
