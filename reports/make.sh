@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate every file in reports/ (about 5 minutes on 2 cores):  bash reports/make.sh
+# Regenerate every file in reports/ (11-17 minutes on 2 cores, reports/README.md):  bash reports/make.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 R=reports
