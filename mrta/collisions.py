@@ -124,6 +124,10 @@ class Conflict:
         """What taking part in it means for each of its robots (CBS's "a does it" branches)."""
         return RULES[self.rule].take(self)
 
+    def where(self) -> str:
+        """Where and when, in words, with the paper's serial cell numbers."""
+        return RULES[self.rule].where(self)
+
 
 # -- reservation tables: what the planner keeps of the other robots --------------------------
 
@@ -364,6 +368,10 @@ class Rule(ABC):
     def conflicts(self, pos: np.ndarray, depot: int) -> list[Conflict]:
         """Every pair of robots in a collision of this rule, one :class:`Conflict` each."""
 
+    @abstractmethod
+    def where(self, c: Conflict) -> str:
+        """Where and when conflict ``c`` happens, in words (serial cell numbers)."""
+
     # -- conflict-based search -------------------------------------------------------------
 
     @abstractmethod
@@ -473,6 +481,9 @@ class Vertex(Rule):
                 out.append(Conflict(self.name, t, (a, b), cells))
         return out
 
+    def where(self, c: Conflict) -> str:
+        return f"both in cell {c.cells[0] + 1} at t={c.t}"
+
     def avoid(self, c: Conflict) -> tuple[Constraint, Constraint]:
         a, b = c.robots
         at = (c.t, c.cells[0])
@@ -565,6 +576,10 @@ class Swap(Rule):
                 a, b = min(r, s), max(r, s)
                 out.append(Conflict(self.name, t, (a, b), (int(pos[a, t]), int(pos[a, t + 1]))))
         return out
+
+    def where(self, c: Conflict) -> str:
+        u, v = c.cells
+        return f"swap cells {u + 1} and {v + 1} between t={c.t} and t={c.t + 1}"
 
     def avoid(self, c: Conflict) -> tuple[Constraint, Constraint]:
         a, b = c.robots

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from mrta.collisions import CONFLICT_KINDS, PAPER_CONFLICTS, Rule, rules_of
+from mrta.collisions import CONFLICT_KINDS, MODES, PAPER_CONFLICTS, Rule, rules_of
 from mrta.errors import MAX_COST, MAX_STEPS, InstanceError, read_input, show
 from mrta.grid import UNREACHABLE, Grid, ShortestPaths, shortest_paths
 from mrta.movingai import check_size, free_mask, read_map
@@ -51,6 +51,7 @@ class Instance:
     allow_wait: bool = False
     conflicts: tuple[str, ...] = PAPER_CONFLICTS  # names of mrta.collisions.RULES
     penalty: float = 0.6
+    collision_mode: str = "penalty"  # SPEC §2 collisions.mode: "penalty" or "forbid"
     # the rule variants (SPEC §2): SPEC's rules by default; the paper's are (true, false)
     corner_cutting: bool = False  # a diagonal needs only its target cell free
     pass_through: bool = True  # false: a robot is in a task cell only while serving it
@@ -111,6 +112,12 @@ class Instance:
     def collision_rules(self) -> tuple[Rule, ...]:
         """The collision rules counted (:mod:`mrta.collisions`), in the registry's order."""
         return rules_of(self.conflicts)
+
+    @property
+    def forbid(self) -> bool:
+        """``collisions.mode = "forbid"``: a plan with a collision of a listed rule is
+        infeasible and the penalty is not used (SPEC §2)."""
+        return self.collision_mode == "forbid"
 
     def serial(self, cell: int) -> int:
         """The paper's serial number of a 0-based cell."""
@@ -180,6 +187,7 @@ class Instance:
             "", "[motion]", f"allow_wait = {flag(self.allow_wait)}",
             *(["corner_cutting = true"] if self.corner_cutting else []),
             "", "[collisions]", f"conflicts = [{conflicts}]", f"penalty = {num(self.penalty)}",
+            *([f"mode = {s(self.collision_mode)}"] if self.forbid else []),
         ]
         return "\n".join(lines) + "\n"
 
@@ -245,6 +253,8 @@ def _check_values(inst: Instance) -> None:
              f"{list(CONFLICT_KINDS)}")
     need(len(set(inst.conflicts)) == len(inst.conflicts), "collisions.conflicts",
          "a conflict kind is listed twice")
+    need(inst.collision_mode in MODES, "collisions.mode",
+         f"expected one of {', '.join(repr(m) for m in MODES)}, got {show(inst.collision_mode)}")
     need(len(inst.tasks) > 0, "tasks.cells", "expected at least one task")
 
 
@@ -309,7 +319,7 @@ _SECTIONS: dict[str, dict[str, str]] = {
     "robots": {"count": "robots", "battery": "battery", "fixed_cost": "fixed_cost",
                "distance_cost": "distance_cost"},
     "motion": {"allow_wait": "allow_wait", "corner_cutting": "corner_cutting"},
-    "collisions": {"conflicts": "conflicts", "penalty": "penalty"},
+    "collisions": {"conflicts": "conflicts", "penalty": "penalty", "mode": "collision_mode"},
 }
 _REQUIRED_SECTIONS = ("grid", "depot", "tasks", "robots")
 _REQUIRED_KEYS = {"depot": ("cell",), "tasks": ("cells",), "robots": ("count", "battery")}
@@ -321,6 +331,7 @@ _TYPES: dict[str, tuple[str, Any]] = {
     "fixed_cost": ("a number", (int, float)), "distance_cost": ("a number", (int, float)),
     "penalty": ("a number", (int, float)), "allow_wait": ("true or false", bool),
     "corner_cutting": ("true or false", bool), "pass_through": ("true or false", bool),
+    "collision_mode": ("a string", str),
 }
 
 

@@ -153,6 +153,7 @@ class Method:
     requires: tuple[str, ...] = ()  # modules it imports, checked before it runs
     extra: str | None = None  # the optional extra that installs them
     budget: str = ""  # what bounds a run (beside default_time_limit), for people
+    forbid: bool = False  # plans under collisions.mode = "forbid" (collision-free or nothing)
     _by_name: dict[str, Option] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -204,6 +205,13 @@ class Method:
             on_progress: Callable[..., None] | None = None, **options: Any) -> Solution:
         """Check the options, fill the budget, and call the solver."""
         checked = self.check_options(options)
+        if instance.forbid and not self.forbid:
+            able = [m.name for m in METHODS.values() if m.forbid]
+            raise MrtaError(f"method {self.name} does not plan under collisions.mode = 'forbid' "
+                            "(a plan without any collision) yet; "
+                            + (f"methods that do: {', '.join(able)}" if able else
+                               "no method does yet: mrta check validates a plan against such "
+                               "an instance"))
         fn = self.load()
         for name, value in checked.items():
             load = self.option(name).load

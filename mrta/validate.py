@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrta.collisions import count_paths_by_rule
+from mrta.collisions import count_paths_by_rule, find_conflicts, positions
 from mrta.errors import show
 from mrta.instance import Instance
 from mrta.solution import Route, Solution, tol
@@ -84,6 +84,7 @@ def validate(instance: Instance, solution: Solution) -> Report:
     distance = waits = used = 0
     returns = []
     on_grid: list[tuple[int, ...]] = []  # the paths whose cells all exist, for collisions
+    route_of: list[int] = []  # the route index of each of them
     for k, route in enumerate(solution.routes):
         checked = _check_route(instance, route, k, violations)
         returns.append(len(route.path) - 1)
@@ -97,6 +98,7 @@ def validate(instance: Instance, solution: Solution) -> Report:
         served.update(route_served)
         if leaves:  # a robot that never leaves the depot collides with no one
             on_grid.append(route.path)
+            route_of.append(k)
     if used > instance.robots:  # unused robots listed beyond the fleet break no rule
         violations.append(Violation("too_many_routes", f"{used} routes leave the depot but "
                                     f"only {instance.robots} robots are available"))
@@ -108,11 +110,35 @@ def validate(instance: Instance, solution: Solution) -> Report:
                                         f"task {cell + 1} is served {served[cell]} times"))
     by_rule = count_paths_by_rule(on_grid, instance.depot, instance.conflicts)
     collisions = sum(by_rule.values())
+    if instance.forbid and collisions:
+        violations += _collision_violations(instance, on_grid, route_of, collisions)
+    # forbid mode: the penalty is not used (a feasible plan has no collision to pay for)
+    penalty = 0.0 if instance.forbid else instance.penalty
     cost = (instance.fixed_cost * used + instance.distance_cost * distance
-            + instance.penalty * collisions)
+            + penalty * collisions)
     _check_claims(solution, used, distance, collisions, cost, violations)
     return Report(robots_used=used, distance=distance, waits=waits, by_rule=by_rule, cost=cost,
                   return_times=tuple(returns), violations=tuple(violations))
+
+
+MAX_LISTED_STEPS = 50_000_000  # robots x steps: past it the collisions are counted, not listed
+
+
+def _collision_violations(inst: Instance, paths: list[tuple[int, ...]], route_of: list[int],
+                          collisions: int) -> list[Violation]:
+    """``collisions.mode = "forbid"``: one ``collision`` violation per collision, with its
+    step, cell(s) and robots (route indices), earliest first."""
+    horizon = max(len(p) for p in paths)
+    if len(paths) * horizon > MAX_LISTED_STEPS:  # a hostile plan: no dense array for it
+        return [Violation("collision", f"{collisions} collisions (collisions.mode = 'forbid'; "
+                          f"{len(paths)} routes over {horizon} steps are too many to list "
+                          "each)")]
+    out = []
+    for c in find_conflicts(positions(paths, inst.depot), inst.depot, inst.conflicts):
+        a, b = (route_of[r] for r in c.robots)
+        out.append(Violation("collision", f"routes {a} and {b} {c.where()} ({c.rule} "
+                             "collision; collisions.mode = 'forbid')", a, c.t))
+    return out
 
 
 def _check_route(inst: Instance, route: Route, k: int,

@@ -27,6 +27,7 @@ BAD_FILES = {
     "negative-battery.toml": ("robots.battery", "positive integer"),
     "bad-connectivity.toml": ("grid.connectivity", "expected 4 or 8"),
     "unknown-conflict.toml": ("collisions.conflicts", "unknown conflict kind 'edge'"),
+    "unknown-mode.toml": ("collisions.mode", "expected one of 'penalty', 'forbid', got 'never'"),
     "cell-outside.toml": ("tasks.cells[1]", "outside the 4x4 grid"),
     "pair-outside.toml": ("tasks.cells[1]", "outside the 4x4 grid"),
     "blocked-depot.toml": ("depot.cell", "is blocked"),

@@ -16,7 +16,7 @@ from mrta.cli.args import (
     positive_int,
     size,
 )
-from mrta.collisions import PAPER_CONFLICTS, describe
+from mrta.collisions import MODES, PAPER_CONFLICTS, describe
 from mrta.formats.vrplib import FORMATS, ExportError, write_vrplib
 from mrta.grid import UNREACHABLE
 from mrta.instance import read_instance
@@ -43,7 +43,9 @@ def cmd_info(args: argparse.Namespace) -> int:
     print(f"motion        waits {'allowed' if inst.allow_wait else 'not allowed'}, corners "
           f"{'may be cut' if inst.corner_cutting else 'not cut'}, task cells "
           f"{'passable' if inst.pass_through else 'entered only to serve'}")
-    print(f"collisions    {', '.join(inst.conflicts) or 'none counted'}, penalty {inst.penalty:g}")
+    mode = ("forbidden (collisions.mode = 'forbid': a plan with one is infeasible)"
+            if inst.forbid else f"paid for, penalty {inst.penalty:g} each")
+    print(f"collisions    {', '.join(inst.conflicts) or 'none counted'}, {mode}")
     for rule in inst.collision_rules:
         print(f"  {rule.name:<12}{rule.description}")
     print(f"robots needed at least {inst.robots_lower_bound()} (battery and service time)")
@@ -76,7 +78,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(f"distance      {report.distance} moves ({report.waits} waits)")
     by_rule = ", ".join(f"{name} {n}" for name, n in report.by_rule.items())
     print(f"collisions    {report.collisions} ({by_rule}; counted: "
-          f"{', '.join(inst.conflicts) or 'none'})")
+          f"{', '.join(inst.conflicts) or 'none'}"
+          f"{'; forbidden: collisions.mode = forbid' if inst.forbid else ''})")
     print(f"cost          {report.cost:g}"
           + ("" if sol.objective is None else f" (claimed {sol.objective:g})"))
     returns = ", ".join(str(t) for t in report.return_times)
@@ -103,7 +106,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         seed=0 if args.seed is None else args.seed,
         map_path=args.map, scen_path=args.scen, size=args.size, blocked_ratio=args.blocked_ratio,
         service_time=args.service_time, connectivity=args.connectivity,
-        allow_wait=args.allow_wait, conflicts=args.conflicts, name=args.name)
+        allow_wait=args.allow_wait, conflicts=args.conflicts, collision_mode=args.collisions,
+        corner_cutting=args.corner_cutting, pass_through=args.pass_through, name=args.name)
     text = inst.to_toml()
     if args.out:
         Path(args.out).write_text(text, encoding="utf-8")
@@ -182,6 +186,15 @@ def add_parsers(sub: Commands) -> None:
                      help="collision rules counted, comma-separated (default "
                           f"{','.join(PAPER_CONFLICTS)}, the paper's). "
                           f"{describe().replace('%', '%%')}")
+    gen.add_argument("--collisions", choices=MODES, default="penalty",
+                     help="penalty: collisions allowed and paid for (default, the paper's); "
+                          "forbid: a plan with any collision is infeasible")
+    gen.add_argument("--corner-cutting", action="store_true",
+                     help="a diagonal move needs only its target cell free (default: both "
+                          "orthogonal neighbours too)")
+    gen.add_argument("--pass-through", action=argparse.BooleanOptionalAction, default=True,
+                     help="robots may pass through task cells (default); --no-pass-through: a "
+                          "robot is in a task cell only while it serves it (the paper's (9))")
     gen.add_argument("--seed", type=int, metavar="S",
                      help="random seed (required, except with --scen, which draws nothing)")
     gen.add_argument("--name", help="instance name (default describes the arguments)")

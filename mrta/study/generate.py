@@ -33,7 +33,9 @@ def generate_instance(*, tasks: int, robots: int, battery: int, seed: int,
                       blocked_ratio: float = 0.0, service_time: int = 2, connectivity: int = 8,
                       allow_wait: bool = False, conflicts: Sequence[str] = PAPER_CONFLICTS,
                       fixed_cost: float = 60.0, distance_cost: float = 2.0,
-                      penalty: float = 0.6, name: str | None = None) -> Instance:
+                      penalty: float = 0.6, collision_mode: str = "penalty",
+                      corner_cutting: bool = False, pass_through: bool = True,
+                      name: str | None = None) -> Instance:
     """A random instance on a MovingAI map or on a ``size = (width, height)`` random grid, or
     the instance of a MovingAI scenario on its map.
 
@@ -64,7 +66,9 @@ def generate_instance(*, tasks: int, robots: int, battery: int, seed: int,
     common: dict[str, Any] = dict(robots=robots, battery=battery, connectivity=connectivity,
                                   service_time=service_time, fixed_cost=float(fixed_cost),
                                   distance_cost=float(distance_cost), allow_wait=allow_wait,
-                                  conflicts=tuple(conflicts), penalty=float(penalty))
+                                  conflicts=tuple(conflicts), penalty=float(penalty),
+                                  collision_mode=collision_mode, corner_cutting=corner_cutting,
+                                  pass_through=pass_through)
     if scen_path is not None:
         assert map_path is not None
         return _from_scenario(Path(map_path), Path(scen_path), tasks, name, common)

@@ -1,0 +1,119 @@
+"""SPEC §2's ``collisions.mode = "forbid"``: read, checked and written with the instance; a plan
+with a collision of a listed rule is infeasible, one ``collision`` violation per collision;
+the penalty is not used; a method that does not plan collision-free refuses such an instance
+with one line instead of returning a plan that breaks the rule."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from conftest import ROOT
+from test_cli import mrta as run_cli
+
+import mrta
+from mrta import methods
+from mrta.errors import MrtaError
+
+CORRIDOR = ROOT / "instances" / "small" / "corridor-3x3.toml"
+# exact's optimum of the corridor: two robots, four vertex collisions paid for
+PAID = ROOT / "reports" / "small" / "results.solutions" / "corridor-3x3.exact.99fb229e.json"
+
+
+@pytest.fixture
+def corridor() -> mrta.Instance:
+    return mrta.read_instance(CORRIDOR)
+
+
+def forbidding(inst: mrta.Instance) -> mrta.Instance:
+    return dataclasses.replace(inst, collision_mode="forbid")
+
+
+def test_the_mode_is_read_written_and_left_out_of_files_that_keep_the_default(corridor,
+                                                                              tmp_path):
+    assert corridor.collision_mode == "penalty" and not corridor.forbid
+    assert "mode" not in corridor.to_toml()  # existing files and content hashes stay the same
+    strict = forbidding(corridor)
+    assert 'mode = "forbid"' in strict.to_toml()
+    strict.write(tmp_path / "f.toml")
+    back = mrta.read_instance(tmp_path / "f.toml")
+    assert back.forbid and back.to_toml() == strict.to_toml()
+    assert back.content_hash() != corridor.content_hash()
+
+
+def test_an_unknown_mode_is_one_error_naming_the_field(corridor):
+    with pytest.raises(mrta.InstanceError, match=r"collisions\.mode.*'penalty', 'forbid'"):
+        dataclasses.replace(corridor, collision_mode="sometimes")
+
+
+def test_a_plan_with_collisions_is_infeasible_under_forbid_one_violation_each(corridor):
+    plan = mrta.read_solution(PAID)
+    paid = mrta.validate(corridor, plan)
+    assert paid.feasible and paid.collisions == 4
+    strict = forbidding(corridor)
+    report = mrta.validate(strict, dataclasses.replace(plan, objective=None))
+    assert not report.feasible
+    found = [v for v in report.violations if v.kind == "collision"]
+    assert len(found) == paid.collisions == report.collisions
+    assert report.kinds() == {"collision"}
+    first = found[0]
+    assert first.route == 0 and first.t is not None
+    assert "routes 0 and 1 both in cell" in first.message and f"t={first.t}" in first.message
+    # the penalty is not used: the cost is the fixed and distance cost alone
+    assert report.cost == pytest.approx(paid.cost - corridor.penalty * paid.collisions)
+
+
+def test_a_swap_under_forbid_names_both_cells_and_both_steps():
+    """A 5 x 1 corridor out of the depot (cell 0): A serves cell 4 and comes back, B waits at
+    the depot and serves cell 3; between t=6 and t=7 A moves 3 -> 2 while B moves 2 -> 3."""
+    inst = mrta.Instance(name="crossing", width=5, height=1, blocked=(), depot=0, tasks=(4, 3),
+                         robots=2, battery=20, connectivity=4, service_time=1, allow_wait=True,
+                         conflicts=("vertex", "swap"), collision_mode="forbid")
+    a = (0, 1, 2, 3, 4, 4, 3, 2, 1, 0)
+    b = (0, 0, 0, 0, 0, 1, 2, 3, 3, 2, 1, 0)
+    report = mrta.validate(inst, mrta.Solution("crossing", "hand", mrta.Status.FEASIBLE,
+                                               [mrta.Route((4,), a), mrta.Route((3,), b)]))
+    assert report.by_rule == {"vertex": 0, "swap": 1}
+    assert [str(v) for v in report.violations] == [
+        "[collision] route 0, t=6: routes 0 and 1 swap cells 4 and 3 between t=6 and t=7 "
+        "(swap collision; collisions.mode = 'forbid')"]
+
+
+def test_a_collision_free_plan_stays_feasible_under_forbid(paper):
+    sol = mrta.solve(paper, "hga", seed=1, generations=5)
+    assert sol.collisions == 0
+    report = mrta.validate(forbidding(paper), sol)
+    assert report.feasible and report.cost == sol.objective
+
+
+@pytest.mark.parametrize("name", ["hga", "ga", "milp", "exact"])
+def test_a_method_that_does_not_plan_collision_free_refuses_forbid_with_one_line(corridor,
+                                                                                 name):
+    assert not methods.get(name).forbid
+    with pytest.raises(MrtaError, match=f"method {name} does not plan under collisions.mode"):
+        mrta.solve(forbidding(corridor), name)
+
+
+def test_the_command_line_shows_the_mode_and_check_lists_each_collision(corridor, tmp_path):
+    forbidding(corridor).write(tmp_path / "f.toml")
+    info = run_cli("info", tmp_path / "f.toml")
+    assert info.returncode == 0 and "forbidden (collisions.mode = 'forbid'" in info.stdout
+    check = run_cli("check", tmp_path / "f.toml", PAID)
+    assert check.returncode == 1
+    assert check.stdout.count("[collision]") == 4
+    solve = run_cli("solve", tmp_path / "f.toml", "--out", tmp_path / "s.json")
+    assert solve.returncode == 2 and "does not plan under collisions.mode" in solve.stderr
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_generate_writes_the_mode_and_the_rule_variants(tmp_path):
+    out = tmp_path / "g.toml"
+    ran = run_cli("generate", "--size", "6x6", "--tasks", "3", "--robots", "2", "--battery",
+                  "30", "--seed", "1", "--collisions", "forbid", "--corner-cutting",
+                  "--no-pass-through", "--out", out)
+    assert ran.returncode == 0, ran.stderr
+    inst = mrta.read_instance(out)
+    assert inst.forbid and inst.corner_cutting and not inst.pass_through
+    plain = run_cli("generate", "--size", "6x6", "--tasks", "3", "--robots", "2", "--battery",
+                    "30", "--seed", "1")
+    assert "mode" not in plain.stdout and "corner_cutting" not in plain.stdout
