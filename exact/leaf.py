@@ -49,7 +49,7 @@ def settle_partition(inst: Instance, routes: Sequence[Sequence[int]], value: flo
     """Settle the partition ``routes`` (task points 1..n) of routing value ``value`` against
     the plan at hand (``incumbent``, its cost): planner, conflict-based search, restricted MILP.
     ``search`` False stops after the planner (bound only). ``stats`` counts what ran."""
-    planned = planned_solution(inst, routes, "exact", book, deadline=deadline.at)
+    planned = planned_solution(inst, routes, "exact", book, deadline=deadline)
     cost = float(planned.objective or 0)
     if at_most(cost, value):
         stats["planner_exact"] = stats.get("planner_exact", 0) + 1
@@ -103,13 +103,12 @@ def _by_milp(inst: Instance, routes: Sequence[Sequence[int]], value: float,
         return Settled(planned, False, value)
     try:
         model = build(inst, options=opts, assignment=tasks, cutoff=limit, floor=value,
-                      deadline=deadline.at)
+                      deadline=deadline)
     except OutOfTime:
         stats["milp_skipped"] = stats.get("milp_skipped", 0) + 1
         return Settled(planned, False, value)
     start = start_vector(model, planned, ordered=True) if cost <= limit else None
-    highs_deadline = None if deadline.at is None else deadline.at - size.overrun_seconds(
-        "highspy")
+    highs_deadline = deadline.sooner(size.overrun_seconds("highspy"))
     raw = solve_model(model, backend="highspy", deadline=highs_deadline, threads=threads,
                       log=log, start=start)
     stats["milp_calls"] = stats.get("milp_calls", 0) + 1

@@ -224,7 +224,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             break
         started = now()
         routes = [list(r) for r in cand.routes]
-        sol = planned_solution(instance, routes, "hga", book, deadline=end.at)
+        sol = planned_solution(instance, routes, "hga", book, deadline=end)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         cost = float(sol.objective or 0)
         if best is None or cost < best[0] - 1e-9:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
-from mrta.clock import Deadline, OutOfTime, now
+from mrta.clock import NEVER, Deadline, OutOfTime, now
 from mrta.collisions import MilpRows, MilpSpace, Rule
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
@@ -326,7 +326,7 @@ def estimate(instance: Instance, robots: int | None = None, horizon: int | None 
 def build(instance: Instance, robots: int | None = None, horizon: int | None = None,
           options: Options | None = None, cutoff: float | None = None,
           floor: float | None = None, assignment: list[frozenset[int]] | None = None,
-          deadline: Deadline | float | None = None,
+          deadline: Deadline = NEVER,
           progress: Callable[[float], None] | None = None) -> TimeExpandedModel:
     """Build the time-expanded MILP of ``instance``.
 
@@ -346,15 +346,13 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         every robot is used: the sub-problem of a fixed task allocation (paths, orders and
         collisions still free). Symmetry breaking is then off.
     deadline
-        past it (a :class:`mrta.clock.Deadline`, or a moment on its clock) the build stops
-        with :class:`OutOfTime`.
+        past it the build stops with :class:`OutOfTime`.
     progress
         called with the share of the matrix built so far (0..1), for a progress bar.
 
     :func:`estimate` gives the size of the result without building it; check it first.
     """
     t0 = now()
-    clock = Deadline.of(deadline)
     inst = instance
     K, horizon, opts = _effective(inst, robots, horizon, options, assignment)
     size = estimate(inst, robots=K, horizon=horizon, options=opts,
@@ -366,7 +364,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
         done[0] += nonzeros
         if progress is not None:
             progress(min(1.0, done[0] / max(1, size.nonzeros)))
-        if clock.passed():
+        if deadline.passed():
             raise OutOfTime
 
     grid, depot, s = inst.grid, inst.depot, inst.service_time

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 
-from mrta.clock import Budget, Deadline, OutOfTime, now
+from mrta.clock import NEVER, Budget, Deadline, OutOfTime, now
 from mrta.collisions import positions
 from mrta.errors import MrtaError
 from mrta.instance import Instance
@@ -199,7 +199,7 @@ def solve(instance: Instance, *, seed: int | None = None,
     try:
         with _build_bar(size) as bar:
             model = build(inst, robots=robots, options=opts, cutoff=cut, floor=floor,
-                          deadline=deadline.at, progress=bar)
+                          deadline=deadline, progress=bar)
     except OutOfTime:
         return run.give_up("the time limit ran out while building the model; HiGHS was not "
                            "run (a longer --time-limit, or --method exact)", floor)
@@ -208,8 +208,8 @@ def solve(instance: Instance, *, seed: int | None = None,
             and run.best.robots_used <= model.robots:
         start = start_vector(model, run.best)
     # HiGHS runs past its limit: stop its clock that much before the deadline
-    highs_deadline = deadline if deadline.at is None or time_limit is None else Deadline(
-        deadline.at - size.overrun_seconds(backend) - min(ROOT_OVERRUN_S, 0.1 * time_limit))
+    highs_deadline = deadline if time_limit is None else deadline.sooner(
+        size.overrun_seconds(backend) + min(ROOT_OVERRUN_S, 0.1 * time_limit))
     raw = solve_model(model, backend=backend, deadline=highs_deadline, gap=gap,
                       threads=threads, log=log, start=start)
     run.stats.update({"build_s": round(model.build_seconds, 4), **model.stats,
@@ -344,21 +344,19 @@ class _Run:
 
 
 def solve_model(model: TimeExpandedModel, *, backend: str = "cvxpy",
-                time_limit: float | None = None, deadline: Deadline | float | None = None,
+                time_limit: float | None = None, deadline: Deadline = NEVER,
                 gap: float = 1e-6, threads: int | None = None, log: bool = False,
                 start: np.ndarray | None = None) -> dict[str, Any]:
     """Solve a built model; returns status, x (or None), HiGHS' bound and timing figures.
 
-    HiGHS gets at most ``time_limit`` seconds, and stops by ``deadline`` (a
-    :class:`mrta.clock.Deadline`, or a moment on its clock) whatever its limit: the time of
-    passing the model to it (cvxpy's compile, highspy's copy) counts. ``out_of_time`` is set
-    when that alone used it up.
+    HiGHS gets at most ``time_limit`` seconds, and stops by ``deadline`` whatever its limit:
+    the time of passing the model to it (cvxpy's compile, highspy's copy) counts.
+    ``out_of_time`` is set when that alone used it up.
     """
-    clock = Deadline.of(deadline)
     with quiet(not log):
         if backend == "cvxpy":
-            return _solve_cvxpy(model, time_limit, clock, gap, threads, log)
-        return _solve_highspy(model, time_limit, clock, gap, threads, log, start)
+            return _solve_cvxpy(model, time_limit, deadline, gap, threads, log)
+        return _solve_highspy(model, time_limit, deadline, gap, threads, log, start)
 
 
 def _highs_limit(time_limit: float | None, deadline: Deadline) -> float | None:

@@ -68,6 +68,11 @@ class Deadline:
         if self.at is not None and now() >= self.at:
             raise OutOfTime("the time limit ran out")
 
+    def sooner(self, seconds: float) -> Deadline:
+        """This deadline moved ``seconds`` earlier (never stays never): for a solver that
+        runs past its own limit by about that much."""
+        return self if self.at is None else Deadline(self.at - seconds)
+
     def earlier(self, other: Deadline | float | None) -> Deadline:
         """The earlier of this deadline and ``other``."""
         o = Deadline.of(other)

@@ -175,7 +175,7 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
                              robots=legs.robots_used, collisions=legs.collisions,
                              plan=lambda: legs))
     started = now()
-    sol = planned_solution(instance, routes, method, book, deadline=budget.deadline.at)
+    sol = planned_solution(instance, routes, method, book, deadline=budget.deadline)
     sol.seed = seed
     replanned = sum(r.path != q.path for r, q in zip(sol.routes, legs.routes, strict=True))
     stats.update(planning_s=now() - started, replanned=replanned)

@@ -348,8 +348,7 @@ def total_collisions(inst: Instance, paths: Sequence[Sequence[int]]) -> int:
 
 
 def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
-                     book: PathBook | None = None,
-                     deadline: Deadline | float | None = None) -> Solution:
+                     book: PathBook | None = None, deadline: Deadline = NEVER) -> Solution:
     """Routes (task points 1..n, in order) along shortest legs, departures staggered where
     waits are allowed (:mod:`mrta.paths.stagger`), re-planned by the space-time planner where they
     still collide (until ``deadline``, a ``time.perf_counter`` value, if
@@ -360,6 +359,6 @@ def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: st
     if total_collisions(inst, paths):
         paths = stagger(inst, paths)  # waits at the depot first: free, and cheap to find
     if total_collisions(inst, paths):
-        paths = plan_all(inst, cells, paths, deadline=Deadline.of(deadline))
+        paths = plan_all(inst, cells, paths, deadline=deadline)
     return certify(inst, Solution(inst.name, method, Status.FEASIBLE, [
         Route(tuple(c), tuple(q)) for c, q in zip(cells, paths, strict=True)]))

@@ -12,6 +12,7 @@ import pytest
 
 import mrta
 from mrta import milp
+from mrta.clock import Deadline
 from mrta.milp import Options, build
 from mrta.milp.model import OutOfTime, estimate
 from mrta.progress import Progress
@@ -94,7 +95,7 @@ def test_a_model_that_cannot_be_built_in_the_time_left_gives_the_incumbent_and_a
 
 def test_the_build_stops_at_its_deadline(small):
     with pytest.raises(OutOfTime):
-        build(small["mixed-5x5"], deadline=time.perf_counter() - 1)
+        build(small["mixed-5x5"], deadline=Deadline.within(-1))
 
 
 def test_the_time_limit_covers_build_compile_and_highs():
