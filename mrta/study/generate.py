@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from mrta.collisions import PAPER_CONFLICTS
 from mrta.errors import MAX_STEPS, InstanceError
@@ -132,7 +131,10 @@ def _draw(rng: np.random.Generator, free2d: np.ndarray, tasks: int, battery: int
     free_cells = grid.free_cells
     if len(free_cells) == 0:
         raise InstanceError("the grid has no free cell", field="--map" if on_map else "--size")
-    # the regions: 4-connected components (a legal diagonal passes two free orthogonal cells)
+    # the regions: 4-connected components (a legal diagonal passes two free orthogonal cells);
+    # scipy.ndimage is imported here, not with the module: it is 0.13 s of every command's start
+    from scipy import ndimage
+
     labels, _ = ndimage.label(free2d)
     labels = labels.ravel()
     region_sizes = np.bincount(labels[free_cells])
