@@ -560,6 +560,8 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
 
     lower = np.zeros(n_cols)
     upper = np.ones(n_cols)
+    if inst.forbid:  # SPEC §2 forbid: every collision indicator is 0, so no collision is feasible
+        upper[n_bin:] = 0.0
     if opts.symmetry and K > 1:
         # robot k+1 used only if robot k is
         ub.add(np.tile(np.arange(K - 1), 2), np.concatenate([used_col[1:], used_col[:-1]]),
@@ -586,7 +588,7 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
     for k in range(K):
         c[k * n_arcs : (k + 1) * n_arcs] = moving
     c[used_col] = inst.fixed_cost
-    c[n_bin:] = inst.penalty
+    c[n_bin:] = 0.0 if inst.forbid else inst.penalty  # forbid: no penalty, no collision
     nz = np.flatnonzero(c)
     for sign, rhs in ((1.0, cutoff), (-1.0, floor)):
         if rhs is not None:
@@ -616,8 +618,10 @@ def build(instance: Instance, robots: int | None = None, horizon: int | None = N
 
 def _priced_rules(inst: Instance) -> tuple[Rule, ...]:
     """The collision rules that get indicators and rows: those counted, if they cost
-    anything (with no penalty a collision changes nothing, so the model leaves them out)."""
-    return inst.collision_rules if inst.penalty > 0 else ()
+    anything (with no penalty a collision changes nothing, so the model leaves them out), and
+    every one counted under ``collisions.mode = "forbid"``, where the indicators are fixed at 0
+    and the rows ``x_k + x_p - z <= 1`` forbid the collision outright."""
+    return inst.collision_rules if inst.penalty > 0 or inst.forbid else ()
 
 
 def robots_upper_bound(instance: Instance, incumbent_cost: float) -> int:

@@ -142,8 +142,11 @@ def solve(instance: Instance, *, seed: int | None = None,
         inst.robots_lower_bound() if opts.robot_upper_bound else inst.robots)
     _refuse_if_too_large(estimate(inst, robots=fewest, options=opts), backend, limit_gb)
 
+    # the incumbents along shortest legs are planned as under the penalty (a plan that still
+    # collides is no plan under forbid, and _Run.offer passes it over)
+    paid = dataclasses.replace(inst, collision_mode="penalty") if inst.forbid else inst
     if opts.robot_upper_bound or opts.cutoff:
-        run.offer(routing_incumbent(inst))
+        run.offer(routing_incumbent(paid))
     floor = None
     if opts.routing_bound and inst.n_tasks <= MAX_TASKS:
         try:
@@ -154,7 +157,7 @@ def solve(instance: Instance, *, seed: int | None = None,
             relaxed = None
         if relaxed is not None:
             floor = relaxed.cost  # exact: sums of the integer distance matrix times the costs
-            run.offer(planned_solution(inst, relaxed.routes, "milp"))
+            run.offer(planned_solution(paid, relaxed.routes, "milp"))
     if warm_start is not None:
         run.offer(certify(inst, dataclasses.replace(warm_start, objective=None)))
     run.stats["routing_bound"] = floor
@@ -299,9 +302,14 @@ class _Run:
         return None if self.best is None else float(self.best.objective or 0)
 
     def offer(self, sol: Solution | None) -> None:
-        """Keep ``sol`` (validated) if it beats the best so far, and tell ``on_progress``."""
-        if sol is None or (self.best is not None and float(sol.objective or 0)
-                           >= float(self.best.objective or 0) - 1e-9):
+        """Keep ``sol`` (validated) if it beats the best so far, and tell ``on_progress``;
+        under ``collisions.mode = "forbid"`` only a collision-free plan (checked again there)."""
+        if sol is None or (self.inst.forbid and sol.collisions):
+            return
+        if self.inst.forbid:
+            sol = certify(self.inst, sol)
+        if self.best is not None and float(sol.objective or 0) >= float(
+                self.best.objective or 0) - 1e-9:
             return
         sol.method, sol.status, sol.seed = "milp", Status.FEASIBLE, None
         self.best = sol

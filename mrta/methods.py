@@ -365,6 +365,7 @@ register(Method(
     "milp", "mrta.milp:solve",
     "the paper's integer programme (1)-(15), time-expanded, solved by HiGHS",
     deterministic=True, default_time_limit=60.0, progress=True, requires=("cvxpy", "highspy"),
+    forbid=True,
     claims="optimal (proof: solver or routing bound), else feasible with a bound", proves=True,
     options=(
         Option("gap", float, 1e-6, "relative gap at which HiGHS stops and calls the result "

@@ -3,7 +3,8 @@
 It searches the joint state of all robots time step by time step (dynamic programming over
 layers t = 0..battery), so it is exact by construction: every robot's every legal step is tried,
 the fixed cost is paid when a robot first leaves the depot, each move costs distance_cost and
-collisions are paid as they happen. Robots are identical, so a joint state is a sorted tuple.
+collisions are paid as they happen (under ``collisions.mode = "forbid"`` a joint step with a
+collision is not taken). Robots are identical, so a joint state is a sorted tuple.
 Practical up to about 2-3 robots on a 4x4 grid; tests use it on ``instances/small``.
 
 It reads only the instance's fields (width, height, blocked cells, ...), never the core's
@@ -58,6 +59,8 @@ def brute_force(inst: Instance) -> tuple[float, int, int]:
                 if not ok:
                     continue
                 c = _collisions(robots, states, depot, inst.conflicts)
+                if c and inst.collision_mode == "forbid":
+                    continue  # SPEC §2 forbid: a joint step with a collision is no plan's step
                 new_cost += inst.penalty * c
                 key = (tuple(sorted(states)), new_mask)
                 if new_cost < nxt.get(key, (math.inf,))[0]:

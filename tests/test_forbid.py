@@ -86,7 +86,7 @@ def test_a_collision_free_plan_stays_feasible_under_forbid(paper):
     assert report.feasible and report.cost == sol.objective
 
 
-@pytest.mark.parametrize("name", ["hga", "ga", "milp", "exact"])
+@pytest.mark.parametrize("name", ["hga", "ga", "exact"])
 def test_a_method_that_does_not_plan_collision_free_refuses_forbid_with_one_line(corridor,
                                                                                  name):
     assert not methods.get(name).forbid
@@ -117,3 +117,30 @@ def test_generate_writes_the_mode_and_the_rule_variants(tmp_path):
     plain = run_cli("generate", "--size", "6x6", "--tasks", "3", "--robots", "2", "--battery",
                     "30", "--seed", "1")
     assert "mode" not in plain.stdout and "corner_cutting" not in plain.stdout
+
+
+SMALL_NAMES = sorted(p.stem for p in (ROOT / "instances" / "small").glob("*.toml"))
+
+
+@pytest.mark.parametrize("name", SMALL_NAMES)
+def test_milp_under_forbid_agrees_with_the_exhaustive_search(name):
+    """milp with every collision indicator fixed at 0 proves the exhaustive search's
+    collision-free optimum, or proves there is none (infeasible) where every plan collides."""
+    from brute import brute_force
+
+    inst = forbidding(mrta.read_instance(ROOT / "instances" / "small" / f"{name}.toml"))
+    if inst.n_tasks > 4 or inst.robots > 3:
+        pytest.skip("too large for the exhaustive search")
+    best, _, hits = brute_force(inst)
+    sol = mrta.solve(inst, "milp")
+    if best == float("inf"):
+        assert sol.status == mrta.Status.INFEASIBLE
+    else:
+        assert hits == 0 and sol.status == mrta.Status.OPTIMAL
+        assert sol.objective == pytest.approx(best) and sol.collisions == 0
+        assert mrta.validate(inst, sol).feasible
+
+
+def test_milp_under_forbid_refuses_a_warm_start_that_collides(corridor, tmp_path):
+    with pytest.raises(MrtaError, match="the warm start is not a feasible solution"):
+        mrta.solve(forbidding(corridor), "milp", warm_start=str(PAID))
