@@ -73,13 +73,6 @@ class Deadline:
         runs past its own limit by about that much."""
         return self if self.at is None else Deadline(self.at - seconds)
 
-    def earlier(self, other: Deadline | float | None) -> Deadline:
-        """The earlier of this deadline and ``other``."""
-        o = Deadline.of(other)
-        if o.at is None:
-            return self
-        return o if self.at is None or o.at < self.at else self
-
 
 NEVER = Deadline.never()  # the default of every ``deadline`` parameter
 
