@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from mrta.clock import Deadline, now
-from mrta.exact.labelling import Pricer
+from mrta.exact.labelling import MAX_WORK, Pricer
 from mrta.exact.partition import Leaf, OnLeaf
 from mrta.exact.route_master import Edge, NodeRows, RouteMaster, route_edges
 from mrta.solution import TOL, at_most, tol
@@ -32,6 +32,7 @@ from mrta.solution import TOL, at_most, tol
 BIG = 1 << 30  # an edge flow bound that does not bind
 HEURISTIC_LABELS = 200_000  # labels of a heuristic pricing at most (the deadline may cut it)
 MAX_LABELS = 3_000_000  # per exact pricing
+WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see work_budget)
 # subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
 # on random-32-32-20, 16 cuts left 40 tasks at the same bound in 120 s (624, 102 nodes instead
 # of 252), and at 100 tasks 8 cuts slowed the root so much that bound_only proved 910, not 950
@@ -93,7 +94,7 @@ class RoutingTree:
             self.grain = float(math.gcd(int(fixed_cost), int(distance_cost)))
         self.master.add([(j,) for j in range(1, n_tasks + 1)])
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
-                                      "labels": 0, "pricing_s": 0.0, "lp_s": 0.0,
+                                      "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
                                       "exact_labels": 0, "exact_s": 0.0}
 
     # -- bounds ---------------------------------------------------------------------------
@@ -175,16 +176,20 @@ class RoutingTree:
                 return NodeResult(bound, True, False, z, x)
             routes, _, _, _ = pr.price(carc, allowed, comp, start, relaxed=True,
                                        max_labels=min(HEURISTIC_LABELS,
-                                                      self.label_budget(deadline)))
+                                                      self.label_budget(deadline)),
+                                       max_work=self.work_budget(deadline))
             self.stats["labels"] += pr.labels
+            self.stats["work"] += pr.work
             new = m.add(routes, forbidden)
             if not new:  # the heuristic found nothing new: the exact labelling
                 self.stats["exact_pricings"] += 1
                 t1 = now()
                 routes, _, least, complete = pr.price(carc, allowed, comp, start,
                                                       relaxed=False,
-                                                      max_labels=self.label_budget(deadline))
+                                                      max_labels=self.label_budget(deadline),
+                                                      max_work=self.work_budget(deadline))
                 self.stats["labels"] += pr.labels
+                self.stats["work"] += pr.work
                 self.stats["exact_labels"] += pr.labels
                 self.stats["exact_s"] += now() - t1
                 new = m.add(routes, forbidden)
@@ -391,7 +396,8 @@ class RoutingTree:
                     comp = pr.completion(carc, allowed)
                     routes, _, _, _ = pr.price(carc, allowed, comp,
                                                self.fixed - y[m.fleet_row], relaxed=True,
-                                               max_labels=200_000)
+                                               max_labels=200_000,
+                                               max_work=self.work_budget(end))
                     if not m.add(routes, forbidden):
                         break
                 if m.artificial_sum(x) > 1e-6 or z >= self.ub:
@@ -436,6 +442,19 @@ class RoutingTree:
         left = deadline.left()
         # dominance makes a label dearer as the lists grow: a margin
         return int(min(MAX_LABELS, max(1_000, 0.5 * rate * left)))
+
+    def work_budget(self, deadline: Deadline) -> int:
+        """The labelling's work (extensions tried, dominance comparisons, joins tried:
+        :func:`~mrta.exact.labelling.label`) a pricing may do by the deadline, at the work
+        rate measured so far. Labels alone do not bound the time: a label's dominance scan
+        grows with the labels at its task, and the joins with the product of two lists (a
+        100-task instance of Berlin_1_256, battery 600, spent minutes in one exact pricing
+        of fewer labels than ``label_budget`` allowed, at a 30 s limit)."""
+        if deadline.at is None:
+            return MAX_WORK
+        done, spent = self.stats["work"], self.stats["pricing_s"]
+        rate = done / spent if spent > 0.05 else WORK_RATE
+        return int(min(MAX_WORK, max(100_000, 0.5 * rate * deadline.left())))
 
     def route_time(self, route: tuple[int, ...]) -> int:
         stops = [0, *route, 0]

@@ -36,6 +36,7 @@ import numpy as np
 from mrta.compiled import njit
 
 INF = np.inf
+MAX_WORK = 1 << 62  # no work limit
 MAX_COMPLETION_STEPS = 20_000  # above this battery, no completion table (memory): no pruning
 
 
@@ -135,11 +136,11 @@ def _widen(a: np.ndarray, width: int) -> np.ndarray:
 @njit(cache=True)
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
-          relaxed: bool, max_labels: int, max_routes: int, tol: float, half: int,
-          prize: np.ndarray, service: int, cut_of: np.ndarray, cut_pen: np.ndarray
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool]:
+          relaxed: bool, max_labels: int, max_work: int, max_routes: int, tol: float,
+          half: int, prize: np.ndarray, service: int, cut_of: np.ndarray, cut_pen: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool, int]:
     """Labelling over ng-routes. Returns (route costs, route lengths, route tasks flattened,
-    labels made, least reduced cost found, complete).
+    labels made, least reduced cost found, complete, work done).
 
     Bidirectional: labels are extended only up to ``half`` steps (at least half the
     battery); a route is then either one label going home or a label at i (at most ``half``
@@ -153,8 +154,13 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     visits to each cut; every second visit pays the penalty. Dominance then needs the cost
     plus the penalties the dominating label may still pay where the other would not.
 
+    ``work`` counts the steps whose time does not grow with a label's count alone: each
+    extension tried, each dominance comparison, each join tried. The search stops where it
+    passes ``max_work`` (the caller's deadline, at its measured work rate: the labelling cannot
+    look at a clock), and is then not complete.
+
     ``complete`` is True when the search ran to the end with exact dominance (``relaxed``
-    False) and under ``max_labels``: then the least reduced cost is exact over ng-routes (or
+    False) and under ``max_labels`` and ``max_work``: then the least reduced cost is exact over ng-routes (or
     no route has one below ``-tol``). ``relaxed`` ignores the memory in dominance (a
     heuristic: fewer labels, some routes missed).
     """
@@ -188,7 +194,11 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     worst = 0  # slot of the dearest kept route
     best_rc = INF
     complete = True
+    work = 0
     while len(heap) > 0:
+        if work > max_work:
+            complete = False
+            break
         t, li = heapq.heappop(heap)
         if not alive[li]:
             continue
@@ -212,6 +222,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
         if t > half:
             continue  # beyond half way: a backward half only
         for j in range(1, n1):
+            work += 1
             if j == i or not allowed[i, j]:
                 continue
             if i != 0:
@@ -252,6 +263,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             dominated = False
             k = 0
             row_t, row_c, row_m, row_b = at_t[j], at_c[j], at_m[j], at_b[j]
+            work += cnt[j]
             while k < cnt[j]:
                 ot, oc, om, ob = row_t[k], row_c[k], row_m[k], row_b[k]
                 if ot <= nt and oc <= nc + 1e-12 and (relaxed or (om & ~nm) == 0):
@@ -308,7 +320,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             cnt[j] += 1
             heapq.heappush(heap, (nt, nl))
             nl += 1
-    if half < battery:
+    if half < battery and work <= max_work:
         # the joins: every label within half way, by an arc, to a label read backwards
         # (cheapest first at each task, so a join search stops at the first too dear)
         alive_at = [np.empty(0, dtype=np.int64) for _ in range(n1)]
@@ -322,16 +334,23 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             ids = ids[:q]
             alive_at[j] = ids[np.argsort(lcost[ids])]
         for i in range(1, n1):
+            if work > max_work:
+                complete = False
+                break
             for a in alive_at[i]:
+                if work > max_work:
+                    break  # the loop over i says so
                 t1, c1, m1 = ltime[a], lcost[a], lmask[a]
                 if t1 > half:
                     continue
+                work += n1
                 for j in range(1, n1):
                     if j == i or not allowed[i, j]:
                         continue
                     base = c1 - start_cost + carc[i, j] + prize[j]
                     room = battery - t1 - tarc[i, j] + service
                     for b in alive_at[j]:
+                        work += 1
                         rc = base + lcost[b]
                         if rc >= -tol and rc >= best_rc:
                             break
@@ -401,7 +420,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     for r in range(nroutes):
         flat[o2: o2 + lengths[r]] = chunks[r]
         o2 += lengths[r]
-    return rcost[order], lengths, flat, nl, best_rc, complete
+    return rcost[order], lengths, flat, nl, best_rc, complete, work
 
 
 def ng_sets(d: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -441,6 +460,7 @@ class Pricer:
         self.ng, self.pos = ng_sets(np.where(self.exists, dd, 1 << 40), ng_size)
         self.horizon = self.battery if self.battery <= MAX_COMPLETION_STEPS else 0
         self.labels = 0  # made in the last call
+        self.work = 0  # done in the last call (see :func:`label`)
         self.service = int(service)
         self.prize = np.zeros(n1)
         self.bidirectional = True
@@ -491,20 +511,22 @@ class Pricer:
 
     def price(self, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray | None,
               start_cost: float, *, relaxed: bool, max_labels: int = 2_000_000,
-              max_routes: int = 60, tol: float = 1e-6
+              max_work: int = MAX_WORK, max_routes: int = 60, tol: float = 1e-6
               ) -> tuple[list[tuple[int, ...]], list[float], float, bool]:
         """(routes with negative reduced cost, their reduced costs, the least reduced cost
-        found, whether that least is exact over ng-routes)."""
+        found, whether that least is exact over ng-routes). ``self.labels`` and
+        ``self.work`` say what the call made and did (:func:`label`)."""
         use = comp is not None
         table = comp if comp is not None else np.zeros((1, 1))
         # the heuristic (dominance without memories) runs one way: its joins would need the
         # memories it ignores
         half = (self.battery + 1) // 2 if self.bidirectional and not relaxed else self.battery
-        costs, lengths, flat, made, best, complete = label(
+        costs, lengths, flat, made, best, complete, work = label(
             self.tarc, carc, allowed, float(start_cost), self.battery, self.ng, self.pos,
-            table, use, relaxed, max_labels, max_routes, tol, half, self.prize,
+            table, use, relaxed, max_labels, max_work, max_routes, tol, half, self.prize,
             self.service, self.cut_of, self.cut_pen)
         self.labels = int(made)
+        self.work = int(work)
         routes, at = [], 0
         for ln in lengths:
             routes.append(tuple(int(x) for x in flat[at: at + ln]))

@@ -89,6 +89,25 @@ def test_labelling_with_full_ng_sets_finds_the_cheapest_elementary_route():
                 assert least <= brute + 1e-9
 
 
+def test_a_labelling_past_its_work_budget_stops_and_says_it_is_not_complete():
+    """The work budget (extensions, dominance comparisons, joins) is what keeps an exact
+    pricing within a deadline: cut short, it claims no exact least reduced cost."""
+    inst = generate_instance(size=(8, 8), tasks=7, robots=7, battery=30, seed=3)
+    pr = tree_of(inst, ng=7).pricer
+    carc = pr.arc_costs(np.full(inst.n_tasks, 25.0))
+    allowed = pr.exists.copy()
+    comp = pr.completion(carc, allowed)
+    _, _, least, complete = pr.price(carc, allowed, comp, inst.fixed_cost, relaxed=False,
+                                     tol=-1e9)
+    full = pr.work
+    assert complete and full > 100
+    _, _, cut_least, cut_complete = pr.price(carc, allowed, comp, inst.fixed_cost,
+                                             relaxed=False, tol=-1e9, max_work=full // 10)
+    assert not cut_complete
+    assert full // 10 < pr.work < full
+    assert cut_least >= least - 1e-9  # it saw fewer routes: its least is no lower
+
+
 def test_edge_bounds_are_below_every_route_through_the_edge():
     """Arc elimination's bound on a route through an edge, against every elementary route
     with random task and edge duals: never above the route's reduced cost."""
