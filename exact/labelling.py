@@ -160,9 +160,9 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     look at a clock), and is then not complete.
 
     ``complete`` is True when the search ran to the end with exact dominance (``relaxed``
-    False) and under ``max_labels`` and ``max_work``: then the least reduced cost is exact over ng-routes (or
-    no route has one below ``-tol``). ``relaxed`` ignores the memory in dominance (a
-    heuristic: fewer labels, some routes missed).
+    False) and under ``max_labels`` and ``max_work``: then the least reduced cost is exact
+    over ng-routes (or no route has one below ``-tol``). ``relaxed`` ignores the memory in
+    dominance (a heuristic: fewer labels, some routes missed).
     """
     n1 = tarc.shape[0]
     width = ng.shape[1]
