@@ -202,18 +202,25 @@ def test_a_reference_for_another_instance_of_the_same_name_is_refused(tmp_path):
                         reference=tmp_path / "ref.csv")
 
 
-def test_method_pairs_pair_a_deterministic_run_with_every_seed_and_explain_no_p_value(tmp_path):
+def test_method_pairs_pair_a_deterministic_run_once_per_instance_and_explain_no_p_value(
+        tmp_path):
+    """exact (deterministic) against ga (3 seeds) on 2 instances: 2 pairs, not 6; its run is
+    set against ga's median over seeds on each instance."""
     out = tmp_path / "r.csv"
     harness.compare([DETOUR, CORRIDOR], ["exact", "ga", "hga"], [1, 2, 3], out, progress=False)
     with open(results.pairs_path(out)) as f:
         pairs = {(r["method_a"], r["method_b"]): r for r in csv.DictReader(f)}
     assert set(pairs) == {("exact", "ga"), ("exact", "hga"), ("ga", "hga")}
     eg = pairs[("exact", "ga")]
-    assert (eg["instances"], eg["pairs"]) == ("2", "6")  # exact's one run x 3 ga seeds, twice
-    assert (eg["a_lower"], eg["ties"], eg["b_lower"]) == ("3", "3", "0")  # ga misses detour
-    assert eg["p_value"] == "" and "only 3 of 6 pairs differ" in eg["note"]
+    assert (eg["instances"], eg["pairs"]) == ("2", "2")  # exact's one run per instance, once
+    assert (eg["a_lower"], eg["ties"], eg["b_lower"]) == ("1", "1", "0")  # ga misses detour
+    assert eg["p_value"] == eg["p_holm"] == "" and "only 1 of 2 pairs differ" in eg["note"]
+    assert float(eg["effect"]) == pytest.approx(-0.5 / 140)  # median of (140 - 141) / 140, 0
     eh = pairs[("exact", "hga")]
-    assert eh["p_value"] == "" and eh["note"] == "all 6 pairs tie: no difference to test"
+    assert eh["p_value"] == "" and eh["note"] == "all 2 pairs tie: no difference to test"
+    assert (eh["effect"], eh["effect_low"], eh["effect_high"]) == ("0.0", "0.0", "0.0")
+    gh = pairs[("ga", "hga")]
+    assert gh["pairs"] == "6"  # two seeded methods: on (instance, seed)
 
 
 def test_the_wilcoxon_test_runs_on_enough_differing_pairs():
@@ -241,7 +248,9 @@ def test_compare_prints_gaps_in_percent_and_the_method_pairs(tmp_path):
     assert "mean gap %" in header and "optimal %" in header
     assert "0.7092" in ga_row  # (141 - 140) / 141 = 0.709 %
     assert "ga vs hga: 6 pairs on 1 instance; lower cost: ga 0, tie 0, hga 6" in out.stdout
-    assert "Wilcoxon p = 0.031 (hga lower at the 5 % level)" in out.stdout
+    assert "Wilcoxon p = 0.031, Holm-adjusted 0.031 (hga lower at the 5 % level)" in out.stdout
+    assert "effect +0.714 % (95 % CI +0.714 to +0.714 %)" in out.stdout  # (141 - 140) / 140
+    assert "bks gap %" in header and "primal int s" in header
     assert (tmp_path / "r.pairs.csv").exists()
 
 
@@ -267,3 +276,277 @@ def test_rows_and_summaries_show_the_collision_mode_and_an_older_table_is_upgrad
     with open(results.summary_path(out), newline="") as f:
         summary = {r["instance"]: r["collision_mode"] for r in csv.DictReader(f)}
     assert summary == modes
+
+
+# -- progress, the best known cost and the primal integral (Berthold 2013) -----------------
+
+
+def table_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+class Clock:
+    """A stand-in for the time module in the harness: perf_counter is what the test says."""
+
+    now = 100.0
+
+    @classmethod
+    def perf_counter(cls) -> float:
+        return cls.now
+
+
+def stepper(instance, *, seed, time_limit=None, on_progress=None, **_):
+    """corridor-3x3's optimum (exact's plan), announced in steps half a second apart: a first
+    plan at 1e9, then 156.4, then a penalised 141.4 below the checked cost, twice; it claims
+    to have run 2 s."""
+    from mrta.progress import Progress
+
+    sol = methods.run("exact", instance)
+    for step, best in enumerate([1e9, 156.4, 141.4, 141.4, None], start=1):
+        Clock.now += 0.5
+        on_progress(Progress(step, best))
+    sol.runtime_s = 2.0
+    return sol
+
+
+def quiet_optimum(instance, *, seed, time_limit=None, **_):
+    """exact's plan, without its proof or bound, from a method that reports no progress,
+    claiming 1.5 s."""
+    sol = methods.run("exact", instance)
+    sol.status, sol.bound, sol.proof, sol.runtime_s = Status.FEASIBLE, None, None, 1.5
+    return sol
+
+
+@pytest.fixture
+def toy_methods():
+    methods.register(methods.Method("stepper", f"{__name__}:stepper", "steps", progress=True,
+                                    deterministic=False))
+    methods.register(methods.Method("quiet", f"{__name__}:quiet_optimum", "no progress",
+                                    deterministic=True))
+    methods.register(methods.Method("slow", f"{__name__}:out_of_time", "limit",
+                                    deterministic=False))
+    yield
+    for name in ("stepper", "quiet", "slow"):
+        methods.unregister(name)
+
+
+def test_progress_keeps_each_improvement_and_ends_at_the_checked_plan(tmp_path, toy_methods,
+                                                                      monkeypatch):
+    """The events' times are seconds from the run's start; a best below the checked cost
+    counts as it; the last point is (runtime_s, objective); a method without progress gets
+    its final point only, a run without a plan none; the primal integral is Berthold's over
+    the time limit (4 s) against the best known cost, 146.4."""
+    monkeypatch.setattr(harness, "time", Clock)
+    out = tmp_path / "r.csv"
+    harness.compare([CORRIDOR], ["stepper", "quiet", "slow"], [1], out, time_limit=4,
+                    progress=False)
+    rows = {r["method"]: r for r in table_rows(out)}
+    assert rows["stepper"]["progress"] == "0.5:1000000000;1:156.4;1.5:146.4;2:146.4"
+    assert results.read_progress(rows["stepper"]["progress"])[-1] == (2.0, 146.4)
+    p_first = (1e9 - 146.4) / 1e9
+    expect = 0.5 * 1 + 0.5 * p_first + 0.5 * (10 / 156.4)  # then at 146.4: gap 0
+    assert float(rows["stepper"]["primal_integral"]) == pytest.approx(expect, rel=1e-5)
+    assert rows["quiet"]["progress"] == "1.5:146.4"
+    assert float(rows["quiet"]["primal_integral"]) == 1.5  # no plan for 1.5 s, then optimal
+    assert rows["slow"]["progress"] == "" and rows["slow"]["bks_gap"] == ""
+    assert float(rows["slow"]["primal_integral"]) == 4.0  # the whole time limit
+    assert rows["stepper"]["bks_gap"] == rows["quiet"]["bks_gap"] == "0"
+    with open(results.summary_path(out), newline="") as f:
+        s = {r["method"]: r for r in csv.DictReader(f)}
+    assert float(s["quiet"]["mean_primal_integral"]) == 1.5
+    assert float(s["quiet"]["mean_bks_gap"]) == 0.0 and s["slow"]["mean_bks_gap"] == ""
+
+
+def test_bks_gap_and_primal_integral_use_the_references_best_known_cost_where_lower(tmp_path,
+                                                                                    toy_methods):
+    """With a best known cost of 140 for corridor-3x3 (below every plan in a table with no
+    bound), bks_gap is (146.4 - 140) / 140 and the primal integral counts that gap to the end;
+    a best known cost below a proven bound of the table is refused."""
+    ref = tmp_path / "ref.csv"
+    ref.write_text("instance,best_known\ncorridor-3x3,140\n")
+    out = tmp_path / "r.csv"
+    harness.compare([CORRIDOR], ["quiet"], [1], out, time_limit=4, progress=False,
+                    reference=ref)
+    (row,) = table_rows(out)
+    assert float(row["bks_gap"]) == pytest.approx(6.4 / 140, rel=1e-5)
+    assert row["gap"] == ""  # a best known cost is not a bound
+    p = 6.4 / 146.4
+    assert float(row["primal_integral"]) == pytest.approx(1.5 + 2.5 * p, rel=1e-5)
+    with pytest.raises(MrtaError, match=r"best known cost 140 is below its proven bound 146\.4"):
+        harness.compare([CORRIDOR], ["exact"], [1], tmp_path / "e.csv", progress=False,
+                        reference=ref)
+
+
+def test_a_progress_cell_stays_bounded_and_keeps_its_first_and_last_points():
+    points = [(0.01 * k, 1000.0 - k) for k in range(1000)]
+    kept = results.thin_progress(points)
+    assert len(kept) == results.MAX_PROGRESS_POINTS and kept[0] == points[0]
+    assert kept[-1] == points[-1]
+    text = results.progress_text(points)
+    assert text.count(";") == results.MAX_PROGRESS_POINTS - 1
+    assert results.read_progress(text)[-1] == (9.99, 1.0)
+    assert results.progress_text([(0.41, 1234.5), (2.3, 1200.0)]) == "0.41:1234.5;2.3:1200"
+
+
+@pytest.mark.parametrize(("cell", "why"), [("1:2;x", "point 2 is not TIME:COST"),
+                                           ("-1:5", "point 1 is not a time >= 0"),
+                                           ("1:inf", "a finite cost"), ("1,5", "TIME:COST")])
+def test_a_malformed_progress_cell_is_a_row_problem(cell, why):
+    row = {"key": "k", "instance": "i", "method": "m", "status": "feasible", "objective": "5"}
+    assert results.row_problem({**row, "progress": "0.5:7;1:5"}) is None
+    problem = results.row_problem({**row, "progress": cell})
+    assert problem is not None and problem.startswith("progress") and why in problem
+
+
+def test_primal_integral_and_gap_follow_berthold():
+    """p = 0 at the best known cost (and at 0 = 0), 1 without an incumbent or across signs,
+    else |best - inc| / max(|best|, |inc|); the integral is in seconds over the span."""
+    assert results.primal_gap(None, 10.0) == 1.0
+    assert results.primal_gap(0.0, 0.0) == 0.0
+    assert results.primal_gap(-1.0, 1.0) == 1.0
+    assert results.primal_gap(12.0, 10.0) == pytest.approx(2 / 12)
+    assert results.primal_integral([], 10.0, 30.0) == 30.0
+    assert results.primal_integral([(0.0, 10.0)], 10.0, 30.0) == 0.0
+    assert results.primal_integral([(2.0, 20.0), (5.0, 10.0)], 10.0, 30.0) == \
+        pytest.approx(2 + 3 * 0.5)
+    row = {"status": "feasible", "objective": "7", "runtime_s": "3", "time_limit": ""}
+    assert results.horizon(row) == 3.0 and results.run_progress(row) == [(3.0, 7.0)]
+    assert results.horizon({**row, "time_limit": "10"}) == 10.0
+    assert results.horizon({**row, "time_limit": "2"}) == 3.0  # ran past its limit
+
+
+def test_a_table_from_before_progress_is_upgraded_with_empty_cells_then_filled(tmp_path):
+    """A table written with the columns of the previous mrta (no bks_gap, primal_integral,
+    progress) is rewritten with today's when a sweep appends to it: its rows keep their
+    values, their progress stays empty, and bks_gap and primal_integral are filled (from the
+    final plan: no plan until runtime_s)."""
+    out = tmp_path / "r.csv"
+    harness.compare([CORRIDOR], ["hga"], [1], out, time_limit=5, progress=False)
+    new = {"bks_gap", "primal_integral", "progress"}
+    with open(out, newline="") as f:
+        old = [{k: v for k, v in r.items() if k not in new} for r in csv.DictReader(f)]
+    with open(out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[c for c in results.COLUMNS if c not in new])
+        w.writeheader()
+        w.writerows(old)
+    assert harness.ResultLog(out).rows()[0]["status"] == "feasible"  # reads as it is
+    harness.compare([CORRIDOR], ["hga"], [1, 2], out, time_limit=5, progress=False)
+    with open(out, newline="") as f:
+        reader = csv.DictReader(f)
+        rows = {r["seed"]: r for r in reader}
+        assert reader.fieldnames == results.COLUMNS
+    assert rows["1"]["progress"] == "" and rows["2"]["progress"].endswith(":146.4")
+    assert rows["1"]["objective"] == old[0]["objective"]
+    assert float(rows["1"]["primal_integral"]) == pytest.approx(float(rows["1"]["runtime_s"]),
+                                                                rel=1e-5)
+    assert rows["1"]["bks_gap"] == rows["2"]["bks_gap"] == "0"
+
+
+def test_read_references_gives_bounds_and_best_known_costs_apart(tmp_path):
+    ref = tmp_path / "bks.csv"
+    ref.write_text("instance,best_known,bound,optimal\na,12,10,no\nb,7,7,yes\nc,,3,\n"
+                   "a,11,,no\n")
+    assert results.read_reference(ref) == {"a": 10.0, "b": 7.0, "c": 3.0}
+    assert results.read_best_known(ref) == {"a": 11.0, "b": 7.0}
+    assert results.read_references(ref) == ({"a": 10.0, "b": 7.0, "c": 3.0},
+                                            {"a": 11.0, "b": 7.0})
+    assert results.read_best_known(OPTIMA)["detour-4x4"] == 140.0  # an optimum is known
+    (tmp_path / "k.csv").write_text("instance,best_known\na,5\n")
+    assert results.read_references(tmp_path / "k.csv") == ({}, {"a": 5.0})
+    (tmp_path / "n.csv").write_text("instance,cost\na,5\n")
+    with pytest.raises(MrtaError, match="'optimum', 'bound' or 'best_known'"):
+        results.read_references(tmp_path / "n.csv")
+    with pytest.raises(MrtaError, match="'best_known' or 'optimum'"):
+        results.read_best_known(tmp_path / "n.csv")
+    assert results.read_best_known(tmp_path / "n.csv", required=False) == {}
+
+
+# -- compare --suite -----------------------------------------------------------------------
+
+
+@pytest.fixture
+def tiny_bench(tmp_path):
+    """A bench folder of two instances (corridor-3x3 in the 'small' suite, detour-4x4 listed
+    with 50 tasks, so in none of small's) and a bks.csv."""
+    from mrta.study import bench
+
+    folder = tmp_path / "bench"
+    (folder / "inst").mkdir(parents=True)
+    rows = []
+    for src, tasks in ((CORRIDOR, 2), (DETOUR, 50)):
+        (folder / "inst" / src.name).write_text(src.read_text())
+        rows.append({"instance": src.stem, "file": f"inst/{src.name}", "tasks": tasks,
+                     "collision_mode": "penalty"})
+    with open(folder / "index.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=bench.INDEX_COLUMNS, restval="1")
+        w.writeheader()
+        w.writerows(rows)
+    (folder / "bks.csv").write_text("instance,best_known,bound,optimal\n"
+                                    "corridor-3x3,140,,\n")
+    return folder
+
+
+def run_cli(*args: object) -> tuple[int, str, str]:
+    """mrta's main in this process: (exit status, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from mrta.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # argparse: --help, or a usage error
+            code = int(exc.code or 0)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_compare_suite_runs_its_instances_with_its_seeds_time_limit_and_bks(tmp_path,
+                                                                            tiny_bench):
+    from mrta.study import bench
+
+    out = tmp_path / "r.csv"
+    code, _, err = run_cli("compare", "--suite", "small", "--bench", tiny_bench,
+                           "--methods", "hga", "--out", out, "--quiet")
+    assert code == 0, err
+    rows = table_rows(out)
+    suite = bench.SUITES["small"]
+    assert {r["instance"] for r in rows} == {"corridor-3x3"}
+    # in any order: a suite runs on every core
+    assert sorted(int(r["seed"]) for r in rows) == harness.parse_seeds(suite.seeds)
+    assert {float(r["time_limit"]) for r in rows} == {suite.time_limit}
+    assert [float(r["bks_gap"]) for r in rows] == pytest.approx([6.4 / 140] * 3, rel=1e-5)
+    out2 = tmp_path / "r2.csv"
+    code, _, err = run_cli("compare", "--suite", "small", "--bench", tiny_bench, "--methods",
+                           "hga", "--seeds", "7", "--time-limit", "2", "--out", out2,
+                           "--quiet", "--reference", OPTIMA)
+    assert code == 0, err
+    rows = table_rows(out2)
+    assert [(r["seed"], r["time_limit"], r["bks_gap"]) for r in rows] == [("7", "2.0", "0")]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--suite", "small", str(CORRIDOR)], "give one or the other"),
+    ([], "give instance files (TOML) or --suite NAME"),
+    (["--suite", "tiny"], "--suite 'tiny': expected one of small"),
+    ([str(CORRIDOR), "--bench", "x"], "--bench DIR: give it with --suite NAME"),
+], ids=["both", "neither", "unknown", "bench-alone"])
+def test_compare_takes_instance_files_or_a_suite_and_says_so_in_one_line(tmp_path, tiny_bench,
+                                                                         args, message):
+    code, _, err = run_cli("compare", *args, *(["--bench", tiny_bench] if "--suite" in args
+                                               else []),
+                           "--methods", "hga", "--out", tmp_path / "r.csv", "--quiet")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_compare_help_lists_the_suites():
+    from mrta.study import bench
+
+    code, stdout, _ = run_cli("compare", "--help")
+    flat = " ".join(stdout.split())
+    assert code == 0
+    for s in bench.SUITES.values():
+        assert f"{s.name}: {' '.join(s.description.split())}" in flat

@@ -189,8 +189,8 @@ def edit(data: bytes, line: int, change: dict[str, str] | None = None,
     (3, {"seed": "-1"}, None, "line 3: seed '-1' is not an integer >= 0"),
     (3, {"runtime_s": "1_0"}, None, "line 3: runtime_s '1_0' is not a number"),
     (2, {"key": ""}, None, "line 2: key is empty"),
-    (4, None, "garbage here\n", "line 4: 1 field where the header has 32"),
-    (3, None, "x," * 40 + "\n", "line 3: 41 fields where the header has 32"),
+    (4, None, "garbage here\n", f"line 4: 1 field where the header has {len(results.COLUMNS)}"),
+    (3, None, "x," * 40 + "\n", f"line 3: 41 fields where the header has {len(results.COLUMNS)}"),
 ], ids=["objective", "status", "no-cost", "inf-cost", "seed", "underscore", "key", "garbage",
         "fields"])
 def test_a_resumed_table_with_a_row_mrta_did_not_write_is_refused_naming_its_line(

@@ -101,3 +101,86 @@ def test_plot_commands_take_reference_and_read_optima_csv_as_it_is(tmp_path):
         assert out.returncode == 0, out.stderr
         assert "note:" not in out.stderr
         assert (tmp_path / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# -- performance profile and primal gap over time ------------------------------------------
+
+PROFILED = pd.DataFrame([{"instance": i, "method": m, "seed": s, "status": "feasible",
+                          "objective": c, "runtime_s": 1.0, "time_limit": 4.0,
+                          "progress": p}
+                         for i, m, s, c, p in (
+                             ("a", "exact", None, 100.0, "1:120;2:100"),
+                             ("a", "hga", 1, 104.0, "0.5:104"),
+                             ("a", "hga", 2, 100.0, "0.5:110;1:100"),
+                             ("b", "exact", None, 50.0, "3:50"),
+                             ("b", "hga", 1, 50.5, "0.25:50.5"))])
+
+
+def test_the_profile_figure_is_steps_on_a_log2_axis_and_says_against_what(tmp_path,
+                                                                         monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from mrta.study import stats
+
+    seen = {}
+    monkeypatch.setattr(plt, "close", lambda fig: seen.setdefault("fig", fig))
+    prof = stats.performance_profile(PROFILED)  # hga: median 102 on a, 50.5 on b
+    plots.profile(prof, tmp_path / "p.png")
+    ax = seen["fig"].axes[0]
+    assert ax.get_xscale() == "log" and ax.get_xlim() == pytest.approx((1, 1.05 * 1.02))
+    assert "against best known" not in ax.get_title() and "median over seeds" in ax.get_title()
+    hga = next(line for line in ax.lines if line.get_label() == "hga")
+    assert list(hga.get_ydata()) == pytest.approx([0, 0.5, 1.0, 1.0])  # at 1, 1.01, 1.02, top
+    seen.clear()
+    plots.profile(stats.performance_profile(PROFILED, {"a": 90.0}), tmp_path / "q.png")
+    assert "against best known" in seen["fig"].axes[0].get_title()
+
+
+def test_plot_profile_prints_rho_at_the_usual_taus_and_plot_integral_draws(tmp_path):
+    PROFILED.to_csv(tmp_path / "r.csv", index=False)
+    out = subprocess.run([sys.executable, "-m", "mrta", "plot", "profile", str(tmp_path / "r.csv"),
+                          "--out", str(tmp_path / "p.png")], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    head, exact, hga = out.stdout.splitlines()
+    assert "tau=1.01" in head and "of 2 instances" in head
+    assert exact.split() == ["exact", "100.0", "100.0", "100.0", "100.0"]
+    assert hga.split() == ["hga", "0.0", "50.0", "100.0", "100.0"]  # 1.02 on a, 1.01 on b
+    out = subprocess.run([sys.executable, "-m", "mrta", "plot", "integral",
+                          str(tmp_path / "r.csv"), "--reference", str(OPTIMA), "--out",
+                          str(tmp_path / "i.png")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "i.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_integral_figure_draws_the_median_gap_and_gives_each_methods_mean_integral(
+        tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    seen = {}
+    monkeypatch.setattr(plt, "close", lambda fig: seen.setdefault("fig", fig))
+    means = plots.integral(PROFILED, tmp_path / "i.png")
+    # best known: a 100, b 50. exact: a 1 + 1 * (20 / 120), b 3; hga: a 0.5 + 3.5 * (4 / 104),
+    # a 0.5 + 0.5 * (10 / 110), b 0.25 + 3.75 * (0.5 / 50.5)
+    assert means["exact"] == pytest.approx((1 + 20 / 120 + 3) / 2)
+    assert means["hga"] == pytest.approx((0.5 + 3.5 * 4 / 104 + 0.5 + 0.5 * 10 / 110
+                                          + 0.25 + 3.75 * 0.5 / 50.5) / 3)
+    ax = seen["fig"].axes[0]
+    assert ax.get_xlim() == (0.0, 4.0) and "median" in ax.get_title()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[0] == f"exact: 2 runs, mean integral {means['exact']:.3g} s"
+
+
+@pytest.mark.parametrize(("progress", "message"), [
+    (None, "no progress column"), ("", "no run has progress to draw")])
+def test_plot_integral_refuses_a_table_without_progress_in_one_line(tmp_path, progress,
+                                                                      message):
+    t = PROFILED.drop(columns=["progress"])
+    if progress is not None:
+        t["progress"] = progress
+    t.to_csv(tmp_path / "r.csv", index=False)
+    out = subprocess.run([sys.executable, "-m", "mrta", "plot", "integral", str(tmp_path / "r.csv"),
+                          "--out", str(tmp_path / "i.png")], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert message in out.stderr and not (tmp_path / "i.png").exists()

@@ -11,7 +11,9 @@ from conftest import ROOT, SMALL
 from mrta.study import harness
 
 COMMITTED = ROOT / "reports" / "small" / "results.csv"
-IGNORE = set(harness.RUNTIME_COLUMNS)
+# run-time columns, and bks_gap: it is against the cheapest plan in the table, which the
+# committed table's seeds 3-10 may hold
+IGNORE = set(harness.RUNTIME_COLUMNS) | {"bks_gap"}
 
 
 def rows(path: Path) -> dict[str, dict[str, str]]:

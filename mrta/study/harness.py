@@ -25,11 +25,17 @@ each row checked by the validator and appended to a CSV as soon as it finishes.
   this process may use: more only cost start-up time; a note on stderr says so) or a Dask
   cluster (``scheduler``, an address such as ``tcp://host:8786``, checked before any run);
   results are appended in the order they finish.
+- Each row keeps its run's incumbents over time in ``progress`` (:func:`incumbents`): the
+  improvements a method that reports progress announced, then the final checked plan.
 - When the sweep ends, ``gap`` is filled against the best proven bound per instance (from any
-  row, or from a reference table of known optima and bounds), a summary per (instance, method)
-  is written beside the CSV (``OUT.summary.csv``), and the paired comparison of each two methods
-  (win/tie/loss and the Wilcoxon signed-rank test, :mod:`mrta.study.stats`) beside it
-  (``OUT.pairs.csv``). Gaps are fractions in every CSV: 0.05 is 5 %.
+  row, or from a reference table of known optima and bounds), ``bks_gap`` and
+  ``primal_integral`` against the best known cost per instance (the lowest checked cost in the
+  table, or the reference's ``best_known`` or ``optimum`` where lower; Berthold 2013 for the
+  integral), a summary per (instance, method) is written beside the CSV (``OUT.summary.csv``),
+  and the paired comparison of each two methods (win/tie/loss, the Wilcoxon signed-rank test
+  with Holm's correction, the median relative difference with a bootstrap interval,
+  :mod:`mrta.study.stats`) beside it (``OUT.pairs.csv``). Gaps are fractions in every CSV:
+  0.05 is 5 %.
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ import contextlib
 import fcntl
 import hashlib
 import json
+import math
 import os
 import re
 import sys
@@ -53,18 +60,26 @@ from mrta import methods
 from mrta.errors import MrtaError, display_path, interrupted, show
 from mrta.files import atomic_open, atomic_path, write_text_atomic
 from mrta.instance import Instance, instance_from_dict, read_instance
-from mrta.solution import Status
+from mrta.progress import Progress
+from mrta.solution import SOLVED, Status
 from mrta.study import stats
 from mrta.study.results import (
     COLUMNS,
     REQUIRED_COLUMNS,
     best_bounds,
+    best_known_costs,
+    bks_gap,
+    check_best_known,
     check_reference,
     gap,
+    horizon,
     instance_key,
     pairs_path,
-    read_reference,
+    primal_integral,
+    progress_text,
+    read_references,
     row_problem,
+    run_progress,
     summarise,
     summary_path,
 )
@@ -72,7 +87,8 @@ from mrta.validate import validate
 
 STAT_COLUMNS = ["variables", "constraints", "build_s", "compile_s", "solve_s", "nodes",
                 "generations", "best_generation", "iterations", "milp_calls"]
-RUNTIME_COLUMNS = ["runtime_s", "build_s", "compile_s", "solve_s"]
+# Columns that depend on the machine's speed (two runs of one spec differ in them).
+RUNTIME_COLUMNS = ["runtime_s", "build_s", "compile_s", "solve_s", "primal_integral", "progress"]
 
 SCHEDULER_TIMEOUT_S = 10  # how long --scheduler waits for the Dask scheduler to answer
 MAX_SEED = 2**32 - 1  # numpy's legacy seeding (np.random.seed, used by ils) takes no more
@@ -143,7 +159,9 @@ def plan(instances: Sequence[Instance], method_names: Sequence[str], seeds: Sequ
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Run one spec and return its row (with the solution JSON under ``_solution``).
 
-    Never raises for a failing method: the row says ``error`` and why.
+    Never raises for a failing method: the row says ``error`` and why. A method that declares
+    progress is given ``on_progress``; each time its best cost improves, (seconds since the
+    run started, best) is kept, and the row's ``progress`` is :func:`incumbents` of them.
     """
     inst = instance_from_dict(tomllib.loads(spec.instance_toml))
     row: dict[str, Any] = {c: None for c in COLUMNS}
@@ -151,10 +169,23 @@ def execute(spec: RunSpec) -> dict[str, Any]:
                time_limit=spec.time_limit, params=spec.params, instance_hash=spec.instance_hash,
                key=spec.key, tasks=inst.n_tasks, free_cells=int(inst.grid.free.sum()),
                robots_available=inst.robots, collision_mode=inst.collision_mode)
+    events: list[tuple[float, float]] = []
     t0 = time.perf_counter()
     try:
+        method = methods.get(spec.method)
+        method.load()  # its imports (cvxpy: seconds) before the clock of its events starts
+        options = json.loads(spec.params)
+        t0 = time.perf_counter()
+        if method.progress:
+            def heard(event: Progress) -> None:
+                best = event.best
+                if best is not None and math.isfinite(best) and (not events
+                                                                 or best < events[-1][1]):
+                    events.append((time.perf_counter() - t0, float(best)))
+
+            options["on_progress"] = heard
         sol = methods.run(spec.method, inst, seed=spec.seed if spec.seed is not None else 0,
-                          time_limit=spec.time_limit, **json.loads(spec.params))
+                          time_limit=spec.time_limit, **options)
     except Exception as exc:  # a failing method is a row, not the end of the sweep
         if interrupted(exc):  # Ctrl-C inside compiled code: the sweep's interrupt, no row
             raise KeyboardInterrupt from exc
@@ -174,6 +205,9 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     row.update(status=str(sol.status), objective=sol.objective, bound=sol.bound, proof=sol.proof,
                robots_used=sol.robots_used, distance=sol.distance, collisions=sol.collisions,
                runtime_s=None if sol.runtime_s is None else round(sol.runtime_s, 4))
+    if sol.status.has_solution and sol.objective is not None:
+        end = sol.runtime_s if sol.runtime_s is not None else time.perf_counter() - t0
+        row["progress"] = progress_text(incumbents(events, round(end, 4), sol.objective))
     for c in STAT_COLUMNS:
         if c in sol.stats:
             row[c] = sol.stats[c]
@@ -181,6 +215,24 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         row["message"] = str(sol.stats["message"])[:500].replace("\0", "\\0")
     row["_solution"] = sol.to_json()
     return row
+
+
+def incumbents(events: Sequence[tuple[float, float]], runtime_s: float, objective: float
+               ) -> list[tuple[float, float]]:
+    """A run's incumbents as (time s, cost) points, from the (time s, best) ``events`` its
+    method announced and its final checked plan: the last point is always (``runtime_s``,
+    ``objective``). A method's running best may be a penalised or unchecked figure; the final
+    plan's cost is the truth, and no incumbent of the run was better than it, so a best below
+    it counts as it, and an event after ``runtime_s`` (the method's own clock started later
+    than the harness's) as at ``runtime_s``. Only improvements are kept."""
+    points: list[tuple[float, float]] = []
+    for t, best in events:
+        cost = max(best, objective)
+        if not points or cost < points[-1][1]:
+            points.append((min(t, runtime_s), cost))
+    if not points or points[-1] != (runtime_s, objective):
+        points.append((runtime_s, objective))
+    return points
 
 
 # -- the CSV ------------------------------------------------------------------------------
@@ -309,9 +361,12 @@ class ResultLog:
         return header
 
     def _upgrade(self) -> None:
-        """A table written with other columns (an older mrta: before ``collision_mode``) is
-        rewritten with today's, atomically, before a row is appended to it; a column it
-        lacks is empty, except ``collision_mode``, which was "penalty" for every row then."""
+        """A table written with other columns (an older mrta: before ``collision_mode``, or
+        before ``bks_gap``, ``primal_integral`` and ``progress``) is rewritten with today's,
+        atomically, before a row is appended to it; a column it lacks is empty, except
+        ``collision_mode``, which was "penalty" for every row then. (:func:`finish` fills
+        ``bks_gap`` and ``primal_integral`` of every row; a row without ``progress`` counts
+        its final plan from its ``runtime_s`` on.)"""
         import csv
 
         with open(self.path, newline="", encoding="utf-8-sig") as f:
@@ -395,24 +450,33 @@ def compare(instance_paths: Sequence[str | Path], method_names: Sequence[str],
             jobs: int = 1, scheduler: str | None = None,
             params: dict[str, dict[str, Any]] | None = None, progress: bool = True,
             on_row: Callable[[dict[str, Any]], None] | None = None,
-            reference: str | Path | Mapping[str, float] | None = None) -> Path:
+            reference: str | Path | Mapping[str, float] | None = None,
+            best_known: Mapping[str, float] | None = None) -> Path:
     """Run the sweep, appending rows to ``out``; then fill gaps and write the summary and the
     method pairs.
 
-    ``reference`` is a CSV of known optima or bounds (see :func:`read_reference`), or its
-    contents as {instance name: bound}; gaps use the best of it and the table's own bounds.
-    Returns the path of the summary CSV.
+    ``reference`` is a CSV of known optima, bounds or best known costs
+    (:func:`~mrta.study.results.read_references`), or its bounds as {instance name: bound};
+    gaps use the best of its bounds and the table's own. ``best_known`` ({instance name: cost})
+    gives known costs for ``bks_gap`` and ``primal_integral``; by default a CSV
+    ``reference``'s (its ``best_known`` and ``optimum`` columns). Returns the path of the
+    summary CSV.
     """
     for name in method_names:
         methods.get(name)
     if scheduler is not None:
         check_scheduler(scheduler)
-    ref = read_reference(reference) if isinstance(reference, str | Path) else reference
+    ref: Mapping[str, float] | None
+    if isinstance(reference, str | Path):
+        ref, known = read_references(reference)
+        best_known = known if best_known is None else best_known
+    else:
+        ref = reference
     instances = [read_instance(p) for p in instance_paths]
     log = ResultLog(Path(out))
     with log.locked():
         return _sweep(log, instances, method_names, seeds, time_limit, jobs, scheduler, params,
-                      progress, on_row, ref)
+                      progress, on_row, ref, best_known)
 
 
 def check_scheduler(address: str) -> None:
@@ -445,7 +509,8 @@ def _sweep(log: ResultLog, instances: Sequence[Instance], method_names: Sequence
            seeds: Sequence[int], time_limit: float | None, jobs: int, scheduler: str | None,
            params: dict[str, dict[str, Any]] | None, progress: bool,
            on_row: Callable[[dict[str, Any]], None] | None,
-           reference: Mapping[str, float] | None = None) -> Path:
+           reference: Mapping[str, float] | None = None,
+           best_known: Mapping[str, float] | None = None) -> Path:
     specs = plan(instances, method_names, seeds, time_limit, params)
     done = log.done_keys()
     todo = [s for s in specs if s.key not in done]
@@ -462,7 +527,7 @@ def _sweep(log: ResultLog, instances: Sequence[Instance], method_names: Sequence
     if todo:
         _run(todo, record, jobs=jobs, scheduler=scheduler, progress=progress,
              skipped=len(specs) - len(todo))
-    return finish(log, reference)
+    return finish(log, reference, best_known)
 
 
 def _run(todo: list[RunSpec], record: Callable[[dict[str, Any]], None], *, jobs: int,
@@ -528,19 +593,40 @@ def _run_dask(todo: list[RunSpec], record: Callable[[dict[str, Any]], None], add
 # -- gaps and summaries -------------------------------------------------------------------
 
 
-def finish(log: ResultLog, reference: Mapping[str, float] | None = None) -> Path:
-    """Fill ``gap`` against each instance's best bound (the table's and ``reference``'s),
-    rewrite the CSV atomically, and write the summary and the method pairs; returns the
-    summary's path."""
+def finish(log: ResultLog, reference: Mapping[str, float] | None = None,
+           best_known: Mapping[str, float] | None = None) -> Path:
+    """Fill the columns that depend on the whole table, rewrite the CSV atomically, and write
+    the summary and the method pairs; returns the summary's path.
+
+    - ``gap``: against each instance's best proven bound (the table's and ``reference``'s).
+    - ``bks_gap``: ``(objective - best known) / best known``, a fraction, where best known is
+      the instance's lowest checked cost in the table, or ``best_known``'s ({instance name:
+      cost}) where lower; empty without a plan.
+    - ``primal_integral`` (s): Berthold's (2013) integral of the primal gap against that same
+      best known cost over [0, ``time_limit``], or over [0, ``runtime_s``] where the run had no
+      limit or ran past it (:func:`~mrta.study.results.horizon`); the incumbent over time is
+      the row's ``progress`` (:func:`~mrta.study.results.run_progress`). 0 for a run at the
+      best known cost from the start; the whole span for a run without a plan.
+    """
     import pandas as pd
 
     rows = log.rows()
     if reference:
         check_reference(rows, reference)
     bounds = best_bounds(rows, reference)
+    if best_known:
+        check_best_known(rows, best_known, bounds)
+    known = best_known_costs(rows, best_known)
     for r in rows:
-        g = gap(r.get("objective"), bounds.get(instance_key(r)))
+        key = instance_key(r)
+        g = gap(r.get("objective"), bounds.get(key))
         r["gap"] = "" if g is None else f"{g:.6g}"
+        solved = r.get("status") in SOLVED
+        b = bks_gap(r.get("objective") if solved else None, known.get(key))
+        r["bks_gap"] = "" if b is None else f"{b:.6g}"
+        span = horizon(r)
+        r["primal_integral"] = "" if span is None else \
+            f"{primal_integral(run_progress(r), known.get(key), span):.6g}"
     write_table(log.path, rows)
     table = pd.DataFrame(rows, columns=COLUMNS)
     summary = summarise(table, bounds)

@@ -1,6 +1,7 @@
-"""Figures from result tables: convergence (the paper's Figure 2), gaps per instance, and
-scaling with instance size. Colours are Okabe-Ito's (colour-blind safe), each method also has
-its own marker, and gaps are drawn in percent (the tables hold fractions)."""
+"""Figures from result tables: convergence (the paper's Figure 2), gaps per instance, scaling
+with instance size, performance profiles (Dolan and Moré 2002) and the primal gap over time
+(Berthold 2013). Colours are Okabe-Ito's (colour-blind safe), each method also has its own
+marker, and gaps are drawn in percent (the tables hold fractions)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,17 @@ from typing import Any
 from mrta.errors import MrtaError
 from mrta.files import atomic_path
 from mrta.solution import SOLVED, tol
-from mrta.study.results import instance_key, instance_labels, with_gaps
+from mrta.study.results import (
+    best_known_costs,
+    horizon,
+    instance_key,
+    instance_labels,
+    primal_gap_curve,
+    primal_integral,
+    run_progress,
+    with_gaps,
+)
+from mrta.study.stats import Profile
 
 METHOD_COLOURS = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#000000",
                   "#F0E442")
@@ -250,3 +261,98 @@ def scaling(table: Any, out: str | Path) -> None:
                  "methods set slightly apart on the task axis", fontsize=9, y=0.005, va="bottom")
     fig.subplots_adjust(bottom=0.17)
     _save(fig, out)
+
+
+# -- performance profile ---------------------------------------------------------------------
+
+
+def profile(prof: Profile, out: str | Path) -> None:
+    """The performance profile (Dolan and Moré 2002) as steps: per method, the share of
+    instances on which its cost (median over seeds) is within a factor tau of the best, on a
+    log2 tau axis from 1 to the largest finite ratio x 1.05."""
+    import numpy as np
+    from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator, NullLocator
+
+    plt = _plt()
+    top = prof.largest_ratio() * 1.05
+    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    for k, m in enumerate(prof.methods):
+        style = method_style(k)
+        finite = sorted(r for r in prof.ratios[m] if math.isfinite(r))
+        xs = np.array([1.0, *finite, top])
+        ys = np.array([prof.rho(m, x) for x in xs])
+        ax.step(xs, ys, where="post", color=style["color"], lw=1.8, label=m)
+        ax.plot(xs[1:-1], ys[1:-1], ls="none", marker=style["marker"], color=style["color"],
+                ms=4, mec="black", mew=0.4)
+    ax.set_xscale("log", base=2)
+    ax.set_xlim(1.0, top)
+    # ticks at round numbers (1, 1.02, ...: 2^0.03 says nothing), powers of 2 where they fit
+    ticks: list[float] = [2.0 ** k for k in range(math.floor(math.log2(top)) + 1)] if top >= 4 \
+        else [float(t) for t in MaxNLocator(nbins=6).tick_values(1.0, top) if 1.0 <= t <= top]
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.3g}"))
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("tau: cost within a factor tau of the best (log2 scale)")
+    ax.set_ylabel("share of instances")
+    best = "the best known cost (or the best method's, if lower)" if prof.against_best_known \
+        else "the best method's cost"
+    ax.set_title(f"Performance profile on {len(prof.instances)} instance"
+                 f"{'' if len(prof.instances) == 1 else 's'}"
+                 f"{' against best known' if prof.against_best_known else ''}\n"
+                 f"cost: median over seeds; ratio to {best}; unsolved: never within tau",
+                 fontsize=9)
+    ax.legend(title="method", fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3, which="both")
+    _save(fig, out)
+
+
+# -- primal gap over time --------------------------------------------------------------------
+
+
+def integral(table: Any, out: str | Path, best_known: Mapping[str, float] | None = None,
+             steps: int = 500) -> dict[str, float]:
+    """Berthold's (2013) primal gap p(t) against time: per method, the median over its runs
+    (every instance and seed) at each moment, the band between their quartiles; a run holds
+    its last gap after its span (:func:`~mrta.study.results.horizon`). The gap is against each
+    instance's best known cost (the table's lowest, or ``best_known``'s where lower). Returns
+    each method's mean primal integral (s), which the legend shows too."""
+    import numpy as np
+
+    plt = _plt()
+    rows = table.to_dict("records")
+    known = best_known_costs(rows, best_known)
+    runs: dict[str, list[tuple[list[tuple[float, float]], float | None, float]]] = {}
+    for r in rows:
+        span = horizon(r)
+        if span is None:
+            continue
+        runs.setdefault(str(r["method"]), []).append(
+            (run_progress(r), known.get(instance_key(r)), span))
+    if not runs:
+        raise MrtaError("no run has a time limit or a run time to draw")
+    end = max(span for rs in runs.values() for _, _, span in rs)
+    times = np.linspace(0.0, end, steps + 1)
+    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    means = {}
+    for k, (m, rs) in enumerate(runs.items()):
+        style = method_style(k)
+        curves = np.array([primal_gap_curve(points, best, times) for points, best, _ in rs])
+        means[m] = float(np.mean([primal_integral(points, best, span)
+                                  for points, best, span in rs]))
+        lo, mid, hi = np.quantile(curves, [0.25, 0.5, 0.75], axis=0)
+        ax.fill_between(times, lo, hi, step="post", color=style["color"], alpha=0.15, lw=0)
+        ax.step(times, mid, where="post", color=style["color"], lw=1.8,
+                label=f"{m}: {len(rs)} runs, mean integral {means[m]:.3g} s")
+    ax.set_xlim(0.0, end)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("time since the run started (s)")
+    ax.set_ylabel("primal gap p(t)")
+    against = "best known cost" if best_known else "best cost in the table"
+    ax.set_title(f"Primal gap against the {against} (Berthold 2013): median over each "
+                 "method's runs,\nband between the quartiles; 1 before a first plan",
+                 fontsize=9)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    _save(fig, out)
+    return means
