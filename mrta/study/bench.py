@@ -51,15 +51,15 @@ def _tasks(row: Mapping[str, str]) -> int:
 SUITES: dict[str, Suite] = {s.name: s for s in (
     Suite("small", "up to 20 tasks, both collision modes", "1-3", 5.0,
           lambda r: _tasks(r) <= 20),
-    Suite("medium", "40 to 100 tasks, both collision modes", "1-3", 30.0,
+    Suite("medium", "40 to 100 tasks, both collision modes", "1-3", 20.0,
           lambda r: 40 <= _tasks(r) <= 100),
-    Suite("large", "200 to 1000 tasks, both collision modes", "1", 60.0,
+    Suite("large", "200 to 1000 tasks, both collision modes", "1", 30.0,
           lambda r: _tasks(r) >= 200),
     Suite("forbid", "up to 100 tasks, collisions.mode = 'forbid' only", "1-3", 20.0,
           lambda r: r["collision_mode"] == "forbid" and _tasks(r) <= 100),
     Suite("penalty", "up to 100 tasks, the paper's penalised collisions only", "1-3", 20.0,
           lambda r: r["collision_mode"] == "penalty" and _tasks(r) <= 100),
-    Suite("all", "every instance of the set", "1", 60.0, lambda r: True),
+    Suite("all", "every instance of the set", "1", 30.0, lambda r: True),
 )}
 
 
