@@ -32,6 +32,7 @@ from mrta.solution import TOL, at_most, tol
 BIG = 1 << 30  # an edge flow bound that does not bind
 HEURISTIC_LABELS = 200_000  # labels of a heuristic pricing at most (the deadline may cut it)
 MAX_LABELS = 3_000_000  # per exact pricing
+LAST_SHARE = 0.85  # of the time left: an exact pricing's second try after its budget cut it
 WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see work_budget)
 # subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
 # on random-32-32-20, 16 cuts left 40 tasks at the same bound in 120 s (624, 102 nodes instead
@@ -149,6 +150,7 @@ class RoutingTree:
         if cap < rows.fleet[0]:
             return NodeResult(math.inf, True, True)
         escalations = 0
+        share = 0.5  # of the time left that an exact pricing may take (its budgets)
         while True:  # column generation: one LP and one pricing a turn
             if deadline.passed():
                 return NodeResult(bound, False, False, timed_out=True)
@@ -186,8 +188,9 @@ class RoutingTree:
                 t1 = now()
                 routes, _, least, complete = pr.price(carc, allowed, comp, start,
                                                       relaxed=False,
-                                                      max_labels=self.label_budget(deadline),
-                                                      max_work=self.work_budget(deadline))
+                                                      max_labels=self.label_budget(deadline,
+                                                                                   share),
+                                                      max_work=self.work_budget(deadline, share))
                 self.stats["labels"] += pr.labels
                 self.stats["work"] += pr.work
                 self.stats["exact_labels"] += pr.labels
@@ -198,6 +201,13 @@ class RoutingTree:
                 self.stats["pricing_s"] += now() - t0
                 if not new:
                     pruned = self.closes(bound)
+                    if (not complete and not pruned and share < LAST_SHARE
+                            and deadline.at is not None and deadline.left() > 0.1):
+                        # cut short by its budget, which half the time left set: once more
+                        # with nearly all of it, rather than end the node on a weaker bound
+                        share = LAST_SHARE
+                        self.stats["pricing_retries"] = self.stats.get("pricing_retries", 0) + 1
+                        continue
                     if (complete and not pruned and escalations < 3
                             and m.artificial_sum(x) > 1e-9):
                         m.scale_artificials(10.0)  # the LP leans on them: dearer, again
@@ -430,7 +440,7 @@ class RoutingTree:
         if not at_most(self.ub, value):  # cheaper than the incumbent
             leaf(Leaf([list(r) for r in routes], value))
 
-    def label_budget(self, deadline: Deadline) -> int:
+    def label_budget(self, deadline: Deadline, share: float = 0.5) -> int:
         """Labels a pricing may make: the labelling (compiled, uninterruptible) must end by
         the deadline, at the label rate measured so far (issue 22: the heuristic pricing's
         fixed 200,000 labels took 25.9 s of a 20 s limit at 300 tasks on Berlin_1_256)."""
@@ -441,9 +451,9 @@ class RoutingTree:
         rate = made / spent if spent > 0.05 else 20_000.0  # labels a second
         left = deadline.left()
         # dominance makes a label dearer as the lists grow: a margin
-        return int(min(MAX_LABELS, max(1_000, 0.5 * rate * left)))
+        return int(min(MAX_LABELS, max(1_000, share * rate * left)))
 
-    def work_budget(self, deadline: Deadline) -> int:
+    def work_budget(self, deadline: Deadline, share: float = 0.5) -> int:
         """The labelling's work (extensions tried, dominance comparisons, joins tried:
         :func:`~mrta.exact.labelling.label`) a pricing may do by the deadline, at the work
         rate measured so far. Labels alone do not bound the time: a label's dominance scan
@@ -454,7 +464,7 @@ class RoutingTree:
             return MAX_WORK
         done, spent = self.stats["work"], self.stats["pricing_s"]
         rate = done / spent if spent > 0.05 else WORK_RATE
-        return int(min(MAX_WORK, max(100_000, 0.5 * rate * deadline.left())))
+        return int(min(MAX_WORK, max(100_000, share * rate * deadline.left())))
 
     def route_time(self, route: tuple[int, ...]) -> int:
         stops = [0, *route, 0]
