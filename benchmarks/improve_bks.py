@@ -3,6 +3,7 @@
     python benchmarks/improve_bks.py                       # every instance, the default budgets
     python benchmarks/improve_bks.py --tasks 10-40 --scale 4 --jobs 2   # longer runs, small ones
     python benchmarks/improve_bks.py --only random-32-32-20-100t-nowait-penalty --methods hga
+    python benchmarks/improve_bks.py --merge reports/bench/*.csv   # fold in tables run elsewhere
 
 Runs every method of its size's row of BUDGETS (or ``--methods``) on every chosen instance of
 instances/bench/ through ``mrta compare`` (each plan checked by the validator), then merges the
@@ -11,6 +12,10 @@ results into bks.csv: an entry's best known cost is replaced only by a cheaper c
 bound above a checked plan's cost, or an entry whose instance file changed since (its content
 hash), stops the script with the reason: both mean something is wrong, not a better result.
 An entry is ``optimal`` where its bound meets its cost (within mrta.solution.tol).
+
+``--merge TABLE ...`` runs nothing and folds in result tables of ``mrta compare`` made elsewhere
+(e.g. ``reports/bench/``, or a suite run with a method of your own); rows of an instance whose
+content hash is not the bench's are ignored.
 
 The sweeps' own tables are kept in ``--work`` (default /tmp/mrta-bks), so a rerun of the same
 command runs only what is missing. Prints one line per changed entry and the proven share.
@@ -77,6 +82,8 @@ def main() -> int:
     ap.add_argument("--seeds", default="1", help="seeds of the seeded methods (default 1)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
     ap.add_argument("--work", default="/tmp/mrta-bks", help="folder of the sweeps' tables")
+    ap.add_argument("--merge", nargs="+", metavar="TABLE",
+                    help="run nothing: merge these results tables of mrta compare")
     args = ap.parse_args()
     try:
         return improve(args)
@@ -93,6 +100,8 @@ def improve(args: argparse.Namespace) -> int:
     unknown = set(args.only or ()) - {r["instance"] for r in index}
     if unknown:
         raise MrtaError(f"--only: not in the bench: {', '.join(sorted(unknown))}")
+    if args.merge:
+        return report(merge(BENCH, index, [Path(t) for t in args.merge]))
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     seeds = harness.parse_seeds(args.seeds)
@@ -110,7 +119,10 @@ def improve(args: argparse.Namespace) -> int:
                         time_limit=limit, jobs=args.jobs,
                         params={"exact": {"bound_only": True}} if b.bound_only else None)
         tables.append(out)
-    changed = merge(BENCH, index, tables)
+    return report(merge(BENCH, index, tables))
+
+
+def report(changed: list[str]) -> int:
     for line in changed:
         print(line)
     entries = bench.read_bks(BENCH)
