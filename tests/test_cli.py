@@ -295,16 +295,14 @@ def interrupted_solve(tmp_path: Path, generate: dict, options: list[str], wait: 
     from mrta.study.generate import generate_instance
 
     generate_instance(size=(20, 20), blocked_ratio=0.1, **generate).write(tmp_path / "g.toml")
-    # a short run first compiles (or loads) every kernel the method uses: on a fresh machine
-    # the signal would otherwise land while numba compiles, and one such Ctrl-C, in the first
-    # run of a fresh virtual environment, was not acted on (the run went on and exited 0)
-    warm = mrta("solve", tmp_path / "g.toml", *options, "--time-limit", "2", "--quiet",
-                "--out", tmp_path / "warm.json")
-    assert warm.returncode == 0, warm.stderr
+    # SIGINT as a terminal would deliver it: the suite run as a background job (``... &`` in
+    # a script, nohup) starts every child with SIGINT ignored, and Python then never raises
+    # KeyboardInterrupt (this test failed so, twice, and passed in the foreground)
     proc = subprocess.Popen([sys.executable, "-m", "mrta", "solve", str(tmp_path / "g.toml"),
                              *options, "--time-limit", "600", "--quiet", "--out",
                              str(tmp_path / "s.json")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(wait)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
