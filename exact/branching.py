@@ -171,7 +171,7 @@ class RoutingTree:
             pr.set_cuts(m.cuts, m.cut_duals(y))
             start = self.fixed - y[m.fleet_row]
             t0 = now()
-            comp = pr.completion(carc, allowed)
+            comp = pr.completion(carc, allowed, deadline.seconds())
             bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), cap))
             if self.closes(bound):
                 self.stats["pricing_s"] += now() - t0
@@ -403,7 +403,7 @@ class RoutingTree:
                     z, x, y = m.values()
                     carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
                     pr.set_cuts(m.cuts, m.cut_duals(y))
-                    comp = pr.completion(carc, allowed)
+                    comp = pr.completion(carc, allowed, end.seconds())
                     routes, _, _, _ = pr.price(carc, allowed, comp,
                                                self.fixed - y[m.fleet_row], relaxed=True,
                                                max_labels=200_000,

@@ -33,10 +33,12 @@ import heapq
 
 import numpy as np
 
+from mrta.clock import now
 from mrta.compiled import njit
 
 INF = np.inf
 MAX_WORK = 1 << 62  # no work limit
+COMPLETION_RATE = 3.4e-8  # s a (task, task, step) of completion_table: 20.6 s at 1001^2 x 601
 MAX_COMPLETION_STEPS = 20_000  # above this battery, no completion table (memory): no pruning
 
 
@@ -461,6 +463,7 @@ class Pricer:
         self.horizon = self.battery if self.battery <= MAX_COMPLETION_STEPS else 0
         self.labels = 0  # made in the last call
         self.work = 0  # done in the last call (see :func:`label`)
+        self.completion_rate = COMPLETION_RATE  # seconds per table step, as measured
         self.service = int(service)
         self.prize = np.zeros(n1)
         self.bidirectional = True
@@ -487,10 +490,24 @@ class Pricer:
             carc = carc - edge_duals - edge_duals.T
         return carc
 
-    def completion(self, carc: np.ndarray, allowed: np.ndarray) -> np.ndarray | None:
+    def completion(self, carc: np.ndarray, allowed: np.ndarray,
+                   seconds: float | None = None) -> np.ndarray | None:
+        """The completion table, or None: above :data:`MAX_COMPLETION_STEPS`, or where its
+        expected time (n^2 x battery steps at the rate measured so far) exceeds half of
+        ``seconds``, the time left (it cannot be stopped: at 1000 tasks and battery 600 one
+        table takes 20.6 s). Without it the labelling prunes less, and the work budget bounds
+        it instead."""
         if not self.horizon:
             return None
-        return completion_table(self.tarc, carc, allowed, self.horizon)
+        steps = float(self.n1) ** 2 * (self.horizon + 1)
+        if seconds is not None and steps * self.completion_rate > 0.5 * seconds:
+            return None
+        t0 = now()
+        comp = completion_table(self.tarc, carc, allowed, self.horizon)
+        spent = now() - t0
+        if steps > 1e6 and spent > 0.01:  # a measurable call (not a numba compile's first one)
+            self.completion_rate = spent / steps
+        return comp
 
     def bound(self, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray | None,
               start_cost: float) -> float:
