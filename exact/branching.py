@@ -443,15 +443,10 @@ class RoutingTree:
     def label_budget(self, deadline: Deadline, share: float = 0.5) -> int:
         """Labels a pricing may make: the labelling (compiled, uninterruptible) must end by
         the deadline, at the label rate measured so far (issue 22: the heuristic pricing's
-        fixed 200,000 labels took 25.9 s of a 20 s limit at 300 tasks on Berlin_1_256)."""
-        if deadline.at is None:
-            return MAX_LABELS
-        # the rate over every pricing so far (the heuristic's labels are made the same way)
-        made, spent = self.stats["labels"], self.stats["pricing_s"]
-        rate = made / spent if spent > 0.05 else 20_000.0  # labels a second
-        left = deadline.left()
-        # dominance makes a label dearer as the lists grow: a margin
-        return int(min(MAX_LABELS, max(1_000, share * rate * left)))
+        fixed 200,000 labels took 25.9 s of a 20 s limit at 300 tasks on Berlin_1_256).
+        The rate is over every pricing so far (the heuristic's labels are made the same way);
+        dominance makes a label dearer as the lists grow, hence ``share``, a margin."""
+        return self._budget("labels", 20_000.0, 1_000, MAX_LABELS, deadline, share)
 
     def work_budget(self, deadline: Deadline, share: float = 0.5) -> int:
         """The labelling's work (extensions tried, dominance comparisons, joins tried:
@@ -460,11 +455,18 @@ class RoutingTree:
         grows with the labels at its task, and the joins with the product of two lists (a
         100-task instance of Berlin_1_256, battery 600, spent minutes in one exact pricing
         of fewer labels than ``label_budget`` allowed, at a 30 s limit)."""
+        return self._budget("work", WORK_RATE, 100_000, MAX_WORK, deadline, share)
+
+    def _budget(self, counted: str, default_rate: float, floor: int, cap: int,
+                deadline: Deadline, share: float) -> int:
+        """``share`` of what the time left allows of ``stats[counted]`` at its rate per second
+        of pricing so far (``default_rate`` before 0.05 s of it), within [floor, cap]; the cap
+        without a deadline."""
         if deadline.at is None:
-            return MAX_WORK
-        done, spent = self.stats["work"], self.stats["pricing_s"]
-        rate = done / spent if spent > 0.05 else WORK_RATE
-        return int(min(MAX_WORK, max(100_000, share * rate * deadline.left())))
+            return cap
+        done, spent = self.stats[counted], self.stats["pricing_s"]
+        rate = done / spent if spent > 0.05 else default_rate
+        return int(min(cap, max(floor, share * rate * deadline.left())))
 
     def route_time(self, route: tuple[int, ...]) -> int:
         stops = [0, *route, 0]
