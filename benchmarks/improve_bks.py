@@ -38,7 +38,7 @@ from mrta.errors import MrtaError
 from mrta.instance import read_instance
 from mrta.solution import SOLVED, read_solution, tol
 from mrta.study import bench, harness
-from mrta.study.results import number
+from mrta.study.results import number, short_number
 from mrta.validate import validate
 
 BENCH = ROOT / "instances" / "bench"
@@ -188,10 +188,10 @@ def _take_plan(folder: Path, e: dict[str, str], row: dict[str, str], table: Path
     plan = folder / bench.PLANS / f"{row['instance']}.json"
     plan.parent.mkdir(exist_ok=True)
     shutil.copyfile(source, plan)
-    e.update(best_known=_num(cost), best_method=row["method"],
+    e.update(best_known=_cell(cost), best_method=row["method"],
              best_time_limit=row["time_limit"], best_seed=row["seed"],
              plan=f"{bench.PLANS}/{plan.name}")
-    changes.append(f"{row['instance']}: best known {old} -> {_num(cost)} ({row['method']}, "
+    changes.append(f"{row['instance']}: best known {old} -> {_cell(cost)} ({row['method']}, "
                    f"{_limit(row)}, seed {row['seed'] or '-'})")
 
 
@@ -203,18 +203,19 @@ def _take_bound(e: dict[str, str], row: dict[str, str], changes: list[str]) -> N
     old = number(e["bound"])
     if found is None or (old is not None and found <= old + tol(old)):
         return
-    e.update(bound=_num(found), bound_method=row["method"],
+    e.update(bound=_cell(found), bound_method=row["method"],
              bound_time_limit=row["time_limit"])
-    changes.append(f"{row['instance']}: bound {old} -> {_num(found)} ({row['method']}, "
+    changes.append(f"{row['instance']}: bound {old} -> {_cell(found)} ({row['method']}, "
                    f"{_limit(row)})")
+
+
+def _cell(x: float) -> str:
+    """A cost or bound as bks.csv writes it: rounded to 6 decimals, no trailing '.0'."""
+    return short_number(round(float(x), 6))
 
 
 def _limit(row: dict[str, str]) -> str:
     return f"{row['time_limit']} s" if row["time_limit"] else "no time limit"
-
-
-def _num(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() else repr(round(float(x), 6))
 
 
 def write_bks(folder: Path, entries: list[dict[str, Any]]) -> None:
