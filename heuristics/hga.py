@@ -40,7 +40,7 @@ from mrta.heuristics.ils import perturbed
 from mrta.heuristics.local_search import LocalSearch
 from mrta.heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
-from mrta.paths.plans import planned_solution
+from mrta.paths.plans import loosened_solution, planned_solution
 from mrta.paths.routes import PathBook, Routes, optimal_split
 from mrta.progress import OnProgress, Progress
 from mrta.solution import Solution
@@ -122,6 +122,11 @@ class HybridEvaluator:
                 over = self.improve.excess(routes)
             if over and not self.improve.excess(split):
                 routes, over = self.improve(split, self.rng), 0  # within the battery throughout
+            elif over and self.stagger and not self.improve.excess(split, staircase=False):
+                # a split within the battery but over the staircase (round trips close to the
+                # battery outnumber its top steps): searched again, the staircase a cost
+                routes = self.improve(split, self.rng)
+                over = self.improve.excess(routes)
             hit = self.individual(routes, over)
             self._cache[key] = hit
         return hit
@@ -214,10 +219,11 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     if instance.forbid and result.best.feasible:
         # the GA's best made collision-free at once: the first plan comes early (and stays the
         # plan if no later routing's paths can be made collision-free)
-        sol = planned_solution(instance, [list(r) for r in result.best.routes], "hga", book,
-                               deadline=deadline)
-        if sol is not None:
-            early = _planned(sol, result.best.routes)
+        got = loosened_solution(instance, [list(r) for r in result.best.routes], "hga", book,
+                                deadline=deadline)
+        if got is not None:
+            sol = got[0]
+            early = _planned(sol, got[1])
             if on_progress is not None:
                 on_progress(Progress(result.generations, early[0], robots=sol.robots_used,
                                      collisions=0, plan=_plan_of(sol)))
@@ -253,18 +259,23 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             break
         started = now()
         routes = [list(r) for r in cand.routes]
-        sol = planned_solution(instance, routes, "hga", book, deadline=end)
+        if instance.forbid and cand is pool[0]:
+            # the cheapest routing is loosened where its paths keep a collision
+            got = loosened_solution(instance, routes, "hga", book, deadline=end)
+            plan, routes = (None, routes) if got is None else got
+        else:
+            plan = planned_solution(instance, routes, "hga", book, deadline=end)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         last = now() - started
-        if sol is None:  # forbid: these paths could not be made collision-free
+        if plan is None:  # forbid: these paths could not be made collision-free
             continue
-        cost = float(sol.objective or 0)
+        cost = float(plan.objective or 0)
         if best is None or cost < best[0] - 1e-9:
-            best = _planned(sol, routes)
+            best = _planned(plan, routes)
             if instance.forbid and on_progress is not None:
                 # the first plan of this mode: its paths, not its legs, are collision-free
-                on_progress(Progress(result.generations, cost, robots=sol.robots_used,
-                                     collisions=0, plan=_plan_of(sol)))
+                on_progress(Progress(result.generations, cost, robots=plan.robots_used,
+                                     collisions=0, plan=_plan_of(plan)))
     if best is None and instance.forbid and pool:
         best = _with_more_slack(instance, [list(r) for r in pool[0].routes], stagger, rng, book,
                                 end)

@@ -214,24 +214,35 @@ def ils(d: np.ndarray, neighbours: np.ndarray, cur_r: np.ndarray, cur_l: np.ndar
 
 HISTORY = 500  # late acceptance: the current costs remembered
 CHUNK = 256  # iterations per call of the kernel, between looks at the clock
+# The first cost of a step over a battery, in distance costs. At 1 (a step over costs what a
+# move does) the first seconds are lost: from the nearest-neighbour routes, none of the first
+# chunks' candidates was within the batteries until the weight had risen. Measured at 2 s / 5 s
+# from those routes (generate seed 2, 200 tasks, waits): warehouse-20-40-10-2-2 17688 / 12158
+# at 1, 12392 / 12126 at 25; warehouse-10-20-10-2-1 5690 / 4220 at 1, 4224 / 4196 at 25; at
+# 400 tasks 8768 / 6592 at 1, 6534 / 6250 at 25; random-32-32-20 1744 / 1680 at 1, 1688 / 1688
+# at 25 (5 did as well at 200 tasks, worse on the large warehouse; 100 no better).
+FIRST_WEIGHT = 25.0
 TARGET = (0.55, 0.75)  # the share of candidates within the batteries that the weight aims at
 
 
 def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
               deadline: Deadline = NEVER, patience: int | None = None,
-              on_better: Callable[[Routes], None] | None = None) -> Routes:
+              on_better: Callable[[Routes], None] | None = None,
+              weight: float | None = None) -> Routes:
     """The best routing the iterated local search finds from ``routes`` (within the
     battery, as they must be; a start over the staircase of ``stagger`` is searched, and
     comes back unchanged if no routing within the staircase is found), until ``deadline`` or
     ``patience`` iterations without a better one (default
     :func:`default_patience`); ``on_better`` hears of each better routing, at most once per
-    chunk of iterations."""
+    chunk of iterations. ``weight`` is the first cost per step over a battery (default:
+    :data:`FIRST_WEIGHT` x the distance cost), adapted from there."""
     cur_r, cur_l = search.table(routes)
     if search.n < 2 or search.excess(routes, staircase=False):
         return search.routes(cur_r, cur_l)
     best_r, best_l = cur_r.copy(), cur_l.copy()
     caps = search.caps(len(cur_l))
-    weight = max(search.dc, 1e-3)  # per step over a battery, adapted as the search goes
+    # per step over a battery, adapted as the search goes
+    weight = max(FIRST_WEIGHT * search.dc if weight is None else weight, 1e-3)
     history = np.full(HISTORY, routing_cost_of(search, cur_r, cur_l, caps, weight))
     patience = patience or default_patience(search.n)
     it, last = 0, 0

@@ -12,7 +12,8 @@ same way for every peer:
    time against all the others by the core's :func:`mrta.paths.plans.planned_solution` (which
    first staggers departures where waits are allowed), until none
    collides or the deadline comes (a re-planning is started only when the previous one's
-   duration still fits);
+   duration still fits); under ``collisions.mode = "forbid"`` the routes of robots left in a
+   collision are loosened (:func:`mrta.paths.plans.loosened_solution`), as hga's are;
 3. the validator certifies the final plan (status ``feasible``, never ``optimal``: a peer
    proves nothing).
 
@@ -33,7 +34,7 @@ from mrta.errors import MrtaError, check_time_limit
 from mrta.instance import Instance
 from mrta.paths.costs import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.paths.planner import total_collisions
-from mrta.paths.plans import planned_solution
+from mrta.paths.plans import loosened_solution
 from mrta.paths.routes import PathBook, staircase
 from mrta.progress import OnProgress, Progress
 from mrta.solution import Route, Solution, Status
@@ -229,12 +230,18 @@ def _route_and_plan(instance: Instance, method: str, seed: int, budget: Budget,
                              robots=shortest.robots_used, collisions=shortest.collisions,
                              plan=lambda: shortest))
     started = now()
-    planned = planned_solution(instance, routes, method, book, deadline=budget.deadline)
+    # forbid: the routes of robots left in a collision are loosened, as hga's are
+    got = loosened_solution(instance, routes, method, book, deadline=budget.deadline)
     stats["planning_s"] = now() - started
-    if planned is None:  # forbid: no collision-free paths for these routes
+    if got is None:  # forbid: no collision-free paths for these routes, loosened or not
         return Solution(instance.name, method, Status.NO_SOLUTION, seed=seed,
                         runtime_s=budget.elapsed(), stats=stats)
-    sol = planned
+    sol, kept = got
+    if kept != routes:
+        # routes changed, and robots added
+        stats["loosened"] = (sum(a != b for a, b in zip(kept, routes, strict=False))
+                             + len(kept) - len(routes))
+        legs = [book.path(r) for r in kept]
     sol.seed = seed
     replanned = sum(list(r.path) != q for r, q in zip(sol.routes, legs, strict=True))
     stats["replanned"] = replanned

@@ -60,6 +60,15 @@ def collision_free(inst: Instance, routes: Sequence[Sequence[int]],
     """Paths for ``routes`` (task cells in order), starting from ``paths`` (one per route), that
     meet no other robot under any rule the instance counts; None when the stages above leave a
     collision by ``deadline`` or after :data:`STALLS` repairs in a row that remove none."""
+    current = settle(inst, routes, paths, deadline, seed)
+    return None if total_collisions(inst, current) else current
+
+
+def settle(inst: Instance, routes: Sequence[Sequence[int]], paths: Sequence[Sequence[int]],
+           deadline: Deadline = NEVER, seed: int = 0) -> list[list[int]]:
+    """The stages above on ``paths``: the paths with the fewest collisions they reached,
+    collision-free where they could be made so (:func:`collision_free`'s work, for a caller
+    that wants to know which robots were left in a collision)."""
     current = [list(p) for p in paths]
     if not total_collisions(inst, current):
         return current
@@ -75,15 +84,16 @@ def collision_free(inst: Instance, routes: Sequence[Sequence[int]],
 
 
 def _repair(hard: Instance, routes: Sequence[Sequence[int]], current: list[list[int]],
-            deadline: Deadline, rng: np.random.Generator) -> list[list[int]] | None:
-    """Large-neighbourhood repair of the robots in conflict (stage 3 above)."""
+            deadline: Deadline, rng: np.random.Generator) -> list[list[int]]:
+    """Large-neighbourhood repair of the robots in conflict (stage 3 above): the paths with
+    the fewest collisions it reached (none where it succeeded)."""
     left = total_collisions(hard, current)
     cost = joint_cost(hard, current)
     stalls = 0
     last = 0.0  # seconds the previous repair took
     while left:
         if stalls >= STALLS or deadline.passed() or deadline.left() < last:
-            return None
+            return current
         started = now()
         group = _neighbourhood(hard, current, rng)
         # the corridor widens as repairs stall: 6 extra moves, 12 (after 3), the whole grid (6)
@@ -99,7 +109,7 @@ def _repair(hard: Instance, routes: Sequence[Sequence[int]], current: list[list[
                 trial[k] = plan_route(hard, routes[k], Reservations.of(hard, held),
                                       corridor=corridor, deadline=deadline)
         except OutOfTime:
-            return None
+            return current
         except ValueError:  # no path within the battery in this corridor
             stalls += 1
             continue

@@ -1,0 +1,84 @@
+"""Loosening routes whose paths keep a collision (collisions.mode = "forbid"): a stuck route
+gives up tasks until it has its slack, the others keep theirs, every task is served once, and
+the plan that comes out is collision-free and valid."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import mrta
+from mrta.instance import instance_from_dict
+from mrta.paths.loosen import FIRST_SLACK, first_caps, loosen, stuck_robots, tighten
+from mrta.paths.plans import loosened_solution, planned_solution
+from mrta.paths.routes import PathBook, nearest_neighbour_routes, route_time
+from mrta.study.generate import generate_instance
+
+
+def dead_end(battery: int | None = None, robots: int = 3) -> mrta.Instance:
+    """A depot with one way out, (1, 1), which the routes [[1, 2], [3]] both take at step 1
+    and again on their way back, one step apart; the battery (by default) exactly the time of
+    the first, so it cannot wait, and the second's one step of slack does not clear both."""
+    data = {
+        "name": "dead-end",
+        "grid": {"width": 7, "height": 3, "connectivity": 4,
+                 "rows": ["@......", ".......", "@......"]},
+        "depot": {"cell": [1, 0]},
+        "tasks": {"cells": [[1, 2], [0, 6], [2, 6]], "service_time": 1},
+        "robots": {"count": robots, "battery": battery or 100, "fixed_cost": 10,
+                   "distance_cost": 1},
+        "motion": {"allow_wait": True},
+        "collisions": {"conflicts": ["vertex"], "mode": "forbid"},
+    }
+    inst = instance_from_dict(data)
+    if battery is None:
+        inst = dataclasses.replace(inst, battery=route_time(inst, [1, 2]))
+    return inst
+
+
+def test_two_routes_without_slack_through_one_exit_are_stuck_and_loosening_settles_them():
+    inst = dead_end()
+    routes = [[1, 2], [3]]
+    assert route_time(inst, [1, 2]) == inst.battery == route_time(inst, [3]) + 1
+    assert planned_solution(inst, routes, "test") is None
+    book = PathBook(inst)
+    assert stuck_robots(inst, routes, [book.path(r) for r in routes]) == [0]
+    got = loosened_solution(inst, routes, "test", book)
+    assert got is not None
+    sol, served = got
+    report = mrta.validate(inst, sol)
+    assert report.feasible and report.collisions == 0, report.violations
+    assert sorted(j for r in served for j in r) == [1, 2, 3] and len(served) == 3
+    assert served[1] == [3]  # the route that was not stuck is kept as it was
+
+
+def test_with_no_robot_to_spare_loosening_gives_up_and_says_so():
+    inst = dead_end(robots=2)
+    assert loosened_solution(inst, [[1, 2], [3]], "test") is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_loosened_route_meets_its_battery_and_the_others_stay_within_theirs(seed):
+    inst = generate_instance(tasks=14, robots=8, battery=60, seed=seed, size=(8, 8),
+                             blocked_ratio=0.15, allow_wait=True)
+    routes = nearest_neighbour_routes(inst)
+    k = max(range(len(routes)), key=lambda i: route_time(inst, routes[i]))
+    caps = first_caps(inst, routes)
+    assert all(min(inst.battery, max(route_time(inst, r), inst.battery - FIRST_SLACK)) == c
+               for r, c in zip(routes, caps, strict=True))
+    tighten(inst, routes, caps, [k])
+    slack = inst.battery - route_time(inst, routes[k])
+    assert caps[k] == inst.battery - 2 * slack - FIRST_SLACK
+    got = loosen(inst, routes, caps, [k])
+    if got is None:  # nowhere to put its tasks within the fleet
+        assert len(routes[k]) == 1 or len(routes) == inst.robots
+        return
+    out, after = got
+    assert sorted(j for r in out for j in r) == list(range(1, inst.n_tasks + 1))
+    assert len(out) == len(after) <= inst.robots and all(out)
+    assert route_time(inst, out[k]) <= caps[k] or len(out[k]) == 1
+    for i, r in enumerate(out):
+        assert route_time(inst, r) <= inst.battery
+        if i != k and (i >= len(routes) or r != routes[i]):  # it took a task: within its own
+            assert route_time(inst, r) <= after[i] or len(r) == 1
