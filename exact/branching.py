@@ -32,7 +32,8 @@ from mrta.solution import TOL, at_most, tol
 BIG = 1 << 30  # an edge flow bound that does not bind
 HEURISTIC_LABELS = 200_000  # labels of a heuristic pricing at most (the deadline may cut it)
 MAX_LABELS = 3_000_000  # per exact pricing
-LAST_SHARE = 0.85  # of the time left: an exact pricing's second try after its budget cut it
+LAST_SHARE = 0.85  # of the time left: an exact pricing's next try after its budget cut it
+MAX_RETRIES = 3  # such tries per node
 WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see work_budget)
 # subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
 # on random-32-32-20, 16 cuts left 40 tasks at the same bound in 120 s (624, 102 nodes instead
@@ -96,7 +97,7 @@ class RoutingTree:
         self.master.add([(j,) for j in range(1, n_tasks + 1)])
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
                                       "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
-                                      "exact_labels": 0, "exact_s": 0.0}
+                                      "exact_labels": 0, "exact_work": 0, "exact_s": 0.0}
 
     # -- bounds ---------------------------------------------------------------------------
 
@@ -149,7 +150,7 @@ class RoutingTree:
         bound = node.bound
         if cap < rows.fleet[0]:
             return NodeResult(math.inf, True, True)
-        escalations = 0
+        escalations = retries = 0
         share = 0.5  # of the time left that an exact pricing may take (its budgets)
         while True:  # column generation: one LP and one pricing a turn
             if deadline.passed():
@@ -186,14 +187,14 @@ class RoutingTree:
             if not new:  # the heuristic found nothing new: the exact labelling
                 self.stats["exact_pricings"] += 1
                 t1 = now()
-                routes, _, least, complete = pr.price(carc, allowed, comp, start,
-                                                      relaxed=False,
-                                                      max_labels=self.label_budget(deadline,
-                                                                                   share),
-                                                      max_work=self.work_budget(deadline, share))
+                routes, _, least, complete = pr.price(
+                    carc, allowed, comp, start, relaxed=False,
+                    max_labels=self.label_budget(deadline, share, exact=True),
+                    max_work=self.work_budget(deadline, share, exact=True))
                 self.stats["labels"] += pr.labels
                 self.stats["work"] += pr.work
                 self.stats["exact_labels"] += pr.labels
+                self.stats["exact_work"] += pr.work
                 self.stats["exact_s"] += now() - t1
                 new = m.add(routes, forbidden)
                 if complete:  # every route's reduced cost is at least ``least``
@@ -201,11 +202,13 @@ class RoutingTree:
                 self.stats["pricing_s"] += now() - t0
                 if not new:
                     pruned = self.closes(bound)
-                    if (not complete and not pruned and share < LAST_SHARE
+                    if (not complete and not pruned and retries < MAX_RETRIES
                             and deadline.at is not None and deadline.left() > 0.1):
-                        # cut short by its budget, which half the time left set: once more
-                        # with nearly all of it, rather than end the node on a weaker bound
+                        # cut short by its budget, which half the time left set: again with
+                        # nearly all of what is left (at the exact pricings' own rate, now
+                        # measured), rather than end the node on a weaker bound
                         share = LAST_SHARE
+                        retries += 1
                         self.stats["pricing_retries"] = self.stats.get("pricing_retries", 0) + 1
                         continue
                     if (complete and not pruned and escalations < 3
@@ -440,31 +443,36 @@ class RoutingTree:
         if not at_most(self.ub, value):  # cheaper than the incumbent
             leaf(Leaf([list(r) for r in routes], value))
 
-    def label_budget(self, deadline: Deadline, share: float = 0.5) -> int:
+    def label_budget(self, deadline: Deadline, share: float = 0.5, exact: bool = False) -> int:
         """Labels a pricing may make: the labelling (compiled, uninterruptible) must end by
         the deadline, at the label rate measured so far (issue 22: the heuristic pricing's
         fixed 200,000 labels took 25.9 s of a 20 s limit at 300 tasks on Berlin_1_256).
         The rate is over every pricing so far (the heuristic's labels are made the same way);
-        dominance makes a label dearer as the lists grow, hence ``share``, a margin."""
-        return self._budget("labels", 20_000.0, 1_000, MAX_LABELS, deadline, share)
+        dominance makes a label dearer as the lists grow, hence ``share``, a margin. An
+        ``exact`` pricing's budget is at the exact pricings' own rate once 0.05 s of them is
+        measured: their rate is not the heuristic's."""
+        return self._budget("labels", 20_000.0, 1_000, MAX_LABELS, deadline, share, exact)
 
-    def work_budget(self, deadline: Deadline, share: float = 0.5) -> int:
+    def work_budget(self, deadline: Deadline, share: float = 0.5, exact: bool = False) -> int:
         """The labelling's work (extensions tried, dominance comparisons, joins tried:
         :func:`~mrta.exact.labelling.label`) a pricing may do by the deadline, at the work
         rate measured so far. Labels alone do not bound the time: a label's dominance scan
         grows with the labels at its task, and the joins with the product of two lists (a
         100-task instance of Berlin_1_256, battery 600, spent minutes in one exact pricing
         of fewer labels than ``label_budget`` allowed, at a 30 s limit)."""
-        return self._budget("work", WORK_RATE, 100_000, MAX_WORK, deadline, share)
+        return self._budget("work", WORK_RATE, 100_000, MAX_WORK, deadline, share, exact)
 
     def _budget(self, counted: str, default_rate: float, floor: int, cap: int,
-                deadline: Deadline, share: float) -> int:
+                deadline: Deadline, share: float, exact: bool = False) -> int:
         """``share`` of what the time left allows of ``stats[counted]`` at its rate per second
-        of pricing so far (``default_rate`` before 0.05 s of it), within [floor, cap]; the cap
-        without a deadline."""
+        of pricing so far (``default_rate`` before 0.05 s of it; with ``exact``, of the exact
+        pricings where 0.05 s of them is measured), within [floor, cap]; the cap without a
+        deadline."""
         if deadline.at is None:
             return cap
         done, spent = self.stats[counted], self.stats["pricing_s"]
+        if exact and self.stats["exact_s"] > 0.05:
+            done, spent = self.stats[f"exact_{counted}"], self.stats["exact_s"]
         rate = done / spent if spent > 0.05 else default_rate
         return int(min(cap, max(floor, share * rate * deadline.left())))
 

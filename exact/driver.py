@@ -73,8 +73,11 @@ def solve_with(strategy: str, instance: Instance, *, time_limit: float | None = 
 
 def ng_size(n_tasks: int) -> int:
     """ng-sets of 16 nearest tasks (root bound at 40 tasks: 611 with 8, 617 with 16, 617.04
-    elementary), 8 beyond 150 tasks where the labelling's cost grows."""
-    return 16 if n_tasks <= 150 else 8
+    elementary), 8 beyond 60 tasks, where the exact labelling with 16 rarely completes in
+    time: bound_only at 30 s on mrta-bench's 100-task instances proved 2764 with 8 against 1292
+    with 16 on warehouse-10-20-10-2-1 (battery 300; 2754 with 4), 7742 against 7554 on
+    Berlin_1_256 (battery 600; 7642 with 4), and 1286 with either on random-32-32-20."""
+    return 16 if n_tasks <= 60 else 8
 
 
 class _Run:

@@ -30,9 +30,9 @@ the depot's few exits), not to one robot.
 
 With waits allowed a robot with slack as long as every other route can wait on the depot until
 they are back (the depot never counts), so where the fleet has robots to spare the loop most
-often ends with a plan; where it ends without one, nothing is proven. The routes grow dearer by the moves of the reinsertions and the
-fixed cost of any robot added: the callers (hga, the peers) use it as their fallback and keep
-the cheapest plan they have.
+often ends with a plan; where it ends without one, nothing is proven. The routes grow dearer
+by the moves of the reinsertions and the fixed cost of any robot added: the callers (hga, the
+peers) use it as their fallback and keep the cheapest plan they have.
 """
 
 from __future__ import annotations
