@@ -216,11 +216,12 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     found = [result.best, *result.population]
     book = evaluate.paper.book
     early: tuple[float, Routes, list[list[int]]] | None = None
+    unsettled: list[Routes] = []  # the early plan's loosened routes, where it ran out of time
     if instance.forbid and result.best.feasible:
         # the GA's best made collision-free at once: the first plan comes early (and stays the
         # plan if no later routing's paths can be made collision-free)
         got = loosened_solution(instance, [list(r) for r in result.best.routes], "hga", book,
-                                deadline=deadline)
+                                deadline=deadline, last=unsettled)
         if got is not None:
             sol = got[0]
             early = _planned(sol, got[1])
@@ -248,6 +249,11 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     if local is not None and local.feasible:
         pool = [local, *(x for x in pool if x.routes != local.routes)]
     pool = pool[:candidates]
+    loosened = pool[:1]  # the candidates loosened where their paths keep a collision
+    if early is None and unsettled:
+        # the early plan's loosening ran out of time: it goes on first, from where it was
+        pool.insert(0, evaluate.individual(unsettled[-1]))
+        loosened = pool[:2]
     best = early
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
@@ -259,7 +265,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             break
         started = now()
         routes = [list(r) for r in cand.routes]
-        if instance.forbid and cand is pool[0]:
+        if instance.forbid and any(cand is x for x in loosened):
             # the cheapest routing is loosened where its paths keep a collision
             got = loosened_solution(instance, routes, "hga", book, deadline=end)
             plan, routes = (None, routes) if got is None else got

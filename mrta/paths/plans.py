@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from mrta.clock import NEVER, Deadline
+from mrta.clock import NEVER, Deadline, now
 from mrta.instance import Instance
 from mrta.paths.free import settle
 from mrta.paths.loosen import first_caps, loosen, stuck_robots, tighten
@@ -16,6 +16,7 @@ from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
 
 ATTEMPT_SHARE = 0.25  # loosened_solution: share of the time left one planning attempt may take
+FIRST_SHARE = 0.5  # ... or this share of what the first attempt took, where that is more
 
 
 def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
@@ -32,26 +33,43 @@ def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: st
 
 
 def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: str,
-                      book: PathBook | None = None, deadline: Deadline = NEVER
-                      ) -> tuple[Solution, Routes] | None:
+                      book: PathBook | None = None, deadline: Deadline = NEVER,
+                      last: list[Routes] | None = None) -> tuple[Solution, Routes] | None:
     """:func:`planned_solution`, and under ``collisions.mode = "forbid"``, where the paths
     keep a collision, the routes of the robots left in it loosened and planned again
     (:mod:`mrta.paths.loosen`) until they are collision-free: the plan and
     the routes it serves (other than ``routes`` where they were loosened), or None when no
     stuck route can be loosened within the fleet or ``deadline`` comes first. Each attempt
-    has at most :data:`ATTEMPT_SHARE` of the time left, so that a hard repair leaves time to
-    loosen."""
+    has :data:`ATTEMPT_SHARE` of the time left, so that a hard repair leaves time to loosen,
+    or :data:`FIRST_SHARE` of what the first took, where that is more; it starts from the
+    previous attempt's paths of the routes that loosening left as they were (a re-planning,
+    not a new one). ``last``, if given, gets the routes of the last attempt appended, for a
+    caller that goes on loosening them later.
+
+    Measured on mrta-bench's random-32-32-20-400t-wait-forbid (hga, 30 s, seed 1): planning
+    every attempt afresh, each in a quarter of the time left, the attempts fell to 0.1 s, too
+    short for the repair, and robots with 12-37 steps of slack were loosened until the fleet
+    of 40 was used up, with no plan (1 run of 3). From the last attempt's paths: plans in 2 of
+    2 runs (5094 and 5386); with the floor at half the first attempt 5032 and 5036; at the
+    whole of it, attempts of 3 s, and no plan by the limit."""
     book = book or PathBook(inst)
     current = [list(r) for r in routes]
     caps = first_caps(inst, current)
+    kept: dict[tuple[int, ...], list[int]] = {}  # a route's paths from the last attempt
+    first = 0.0  # seconds the first attempt took
     while True:
+        started = now()
         attempt = deadline if deadline.at is None else Deadline.within(
-            ATTEMPT_SHARE * deadline.left())
-        sol, paths = _planned(inst, current, method, book, attempt)
+            min(deadline.left(), max(ATTEMPT_SHARE * deadline.left(), FIRST_SHARE * first)))
+        sol, paths = _planned(inst, current, method, book, attempt, kept)
+        if last is not None:
+            last.append(current)
         if sol is not None:
             return sol, current
         if not inst.forbid or deadline.passed():
             return None
+        first = first or now() - started
+        kept = {tuple(r): p for r, p in zip(current, paths, strict=True)}
         stuck = stuck_robots(inst, current, paths)
         tighten(inst, current, caps, stuck)
         loosened = loosen(inst, current, caps, stuck)
@@ -61,11 +79,14 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
 
 
 def _planned(inst: Instance, routes: Sequence[Sequence[int]], method: str, book: PathBook,
-             deadline: Deadline) -> tuple[Solution | None, list[list[int]]]:
+             deadline: Deadline, start: dict[tuple[int, ...], list[int]] | None = None
+             ) -> tuple[Solution | None, list[list[int]]]:
     """:func:`planned_solution`'s plan (None under forbid where a collision is left) and the
-    paths with the fewest collisions reached."""
+    paths with the fewest collisions reached; a route in ``start`` starts from its paths
+    there, the others from their shortest legs."""
     cells = [[inst.tasks[j - 1] for j in r] for r in routes]
-    paths = [book.path(r) for r in routes]
+    start = start or {}
+    paths = [list(start.get(tuple(r)) or book.path(r)) for r in routes]
     if inst.forbid:
         paths = settle(inst, cells, paths, deadline)
         if total_collisions(inst, paths):
