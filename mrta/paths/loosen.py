@@ -123,8 +123,8 @@ def _best_move(inst: Instance, routes: Routes, caps: Sequence[int], k: int, need
         owner += [r] * (len(stops) - 1)
     gaps_a, gaps_b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
     owners = np.asarray(owner, dtype=np.int64)
-    room = np.asarray([caps[r] - route_time(inst, routes[r]) - s if r < len(routes) else 0
-                       for r in range(len(routes))], dtype=np.int64)
+    room = np.asarray([caps[r] - route_time(inst, routes[r]) - s for r in range(len(routes))],
+                      dtype=np.int64)
     first = np.searchsorted(owners, owners, side="left") if len(owners) else owners
     new_robot = len(routes) < inst.robots
     fixed = inst.fixed_cost / max(inst.distance_cost, 1e-9)  # a robot's fixed cost, in moves
