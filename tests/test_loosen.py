@@ -82,3 +82,24 @@ def test_a_loosened_route_meets_its_battery_and_the_others_stay_within_theirs(se
         assert route_time(inst, r) <= inst.battery
         if i != k and (i >= len(routes) or r != routes[i]):  # it took a task: within its own
             assert route_time(inst, r) <= after[i] or len(r) == 1
+
+
+def test_in_penalty_mode_the_one_attempt_has_the_whole_deadline(monkeypatch):
+    """The peers call loosened_solution in both modes: under the penalty its planning keeps
+    the whole time left, as planned_solution's does (a quarter of it cut its re-planning)."""
+    import mrta.paths.plans as plans
+    from mrta.clock import Deadline
+
+    inst = dataclasses.replace(dead_end(), collision_mode="penalty")
+    seen = []
+    planned = plans._planned
+
+    def spy(inst, routes, method, book, deadline, start=None):
+        seen.append(deadline)
+        return planned(inst, routes, method, book, deadline, start)
+
+    monkeypatch.setattr(plans, "_planned", spy)
+    deadline = Deadline.within(30.0)
+    got = loosened_solution(inst, [[1, 2], [3]], "test", deadline=deadline)
+    assert got is not None and got[0].collisions > 0  # paid for, not forbidden
+    assert seen == [deadline]

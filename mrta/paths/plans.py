@@ -43,7 +43,7 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
     has :data:`ATTEMPT_SHARE` of the time left, so that a hard repair leaves time to loosen,
     or :data:`FIRST_SHARE` of what the first took, where that is more; it starts from the
     previous attempt's paths of the routes that loosening left as they were (a re-planning,
-    not a new one). ``last``, if given, gets the routes of the last attempt appended, for a
+    not a new one). ``last``, if given, ends holding the routes of the last attempt, for a
     caller that goes on loosening them later.
 
     Measured on mrta-bench's random-32-32-20-400t-wait-forbid (hga, 30 s, seed 1): planning
@@ -59,11 +59,12 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
     first = 0.0  # seconds the first attempt took
     while True:
         started = now()
-        attempt = deadline if deadline.at is None else Deadline.within(
+        # in penalty mode there is one attempt, and it has the whole deadline
+        attempt = deadline if deadline.at is None or not inst.forbid else Deadline.within(
             min(deadline.left(), max(ATTEMPT_SHARE * deadline.left(), FIRST_SHARE * first)))
         sol, paths = _planned(inst, current, method, book, attempt, kept)
         if last is not None:
-            last.append(current)
+            last[:] = [current]
         if sol is not None:
             return sol, current
         if not inst.forbid or deadline.passed():
