@@ -227,22 +227,20 @@ TARGET = (0.55, 0.75)  # the share of candidates within the batteries that the w
 
 def perturbed(search: LocalSearch, routes: Routes, rng: np.random.Generator,
               deadline: Deadline = NEVER, patience: int | None = None,
-              on_better: Callable[[Routes], None] | None = None,
-              weight: float | None = None) -> Routes:
+              on_better: Callable[[Routes], None] | None = None) -> Routes:
     """The best routing the iterated local search finds from ``routes`` (within the
     battery, as they must be; a start over the staircase of ``stagger`` is searched, and
     comes back unchanged if no routing within the staircase is found), until ``deadline`` or
     ``patience`` iterations without a better one (default
     :func:`default_patience`); ``on_better`` hears of each better routing, at most once per
-    chunk of iterations. ``weight`` is the first cost per step over a battery (default:
-    :data:`FIRST_WEIGHT` x the distance cost), adapted from there."""
+    chunk of iterations. The cost per step over a battery starts at :data:`FIRST_WEIGHT` x the
+    distance cost and is adapted from there."""
     cur_r, cur_l = search.table(routes)
     if search.n < 2 or search.excess(routes, staircase=False):
         return search.routes(cur_r, cur_l)
     best_r, best_l = cur_r.copy(), cur_l.copy()
     caps = search.caps(len(cur_l))
-    # per step over a battery, adapted as the search goes
-    weight = max(FIRST_WEIGHT * search.dc if weight is None else weight, 1e-3)
+    weight = max(FIRST_WEIGHT * search.dc, 1e-3)  # per step over a battery, adapted as it goes
     history = np.full(HISTORY, routing_cost_of(search, cur_r, cur_l, caps, weight))
     patience = patience or default_patience(search.n)
     it, last = 0, 0
