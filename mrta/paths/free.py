@@ -17,9 +17,10 @@ collisions, as MAPF practice builds it:
    corridor widening when repairs stall; a repair is kept when it leaves no more collisions
    than before.
 
-What is left colliding at the end is no plan (``None``): the caller hands the routes back to
-its routing (a battery reserve, other routes) or reports ``no_solution``. Nothing here claims
-that no collision-free paths exist; proofs are exact's (:mod:`mrta.exact.cbs`) and milp's.
+What is left colliding at the end is no plan: the caller hands the routes back to its routing
+(:mod:`mrta.paths.loosen`, a battery reserve, other routes) or reports ``no_solution``.
+Nothing here claims that no collision-free paths exist; proofs are exact's
+(:mod:`mrta.exact.cbs`) and milp's.
 """
 
 from __future__ import annotations
@@ -54,21 +55,13 @@ def hard_penalty(inst: Instance) -> float:
     return min(MAX_PRICE, max(inst.distance_cost, 1e-3) * (inst.battery + 1) * inst.robots + 1)
 
 
-def collision_free(inst: Instance, routes: Sequence[Sequence[int]],
-                   paths: Sequence[Sequence[int]], deadline: Deadline = NEVER,
-                   seed: int = 0) -> list[list[int]] | None:
-    """Paths for ``routes`` (task cells in order), starting from ``paths`` (one per route), that
-    meet no other robot under any rule the instance counts; None when the stages above leave a
-    collision by ``deadline`` or after :data:`STALLS` repairs in a row that remove none."""
-    current = settle(inst, routes, paths, deadline, seed)
-    return None if total_collisions(inst, current) else current
-
-
 def settle(inst: Instance, routes: Sequence[Sequence[int]], paths: Sequence[Sequence[int]],
            deadline: Deadline = NEVER, seed: int = 0) -> list[list[int]]:
-    """The stages above on ``paths``: the paths with the fewest collisions they reached,
-    collision-free where they could be made so (:func:`collision_free`'s work, for a caller
-    that wants to know which robots were left in a collision)."""
+    """Paths for ``routes`` (task cells in order) by the stages above, starting from
+    ``paths`` (one per route): the paths with the fewest collisions reached, under every rule
+    the instance counts, when ``deadline`` comes or after :data:`STALLS` repairs in a row
+    that remove none; collision-free where they could be made so. A caller tells which
+    robots are left in a collision from them (:mod:`mrta.paths.loosen`)."""
     current = [list(p) for p in paths]
     if not total_collisions(inst, current):
         return current

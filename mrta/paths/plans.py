@@ -27,7 +27,7 @@ def planned_solution(inst: Instance, routes: Sequence[Sequence[int]], method: st
     still collide (until ``deadline``); checked by the validator (objective = its cost).
 
     Under ``collisions.mode = "forbid"`` the paths are made collision-free
-    (:func:`mrta.paths.free.collision_free`), and None says that they could not be by
+    (:func:`mrta.paths.free.settle`), and None says that they could not be by
     ``deadline``; in penalty mode there is always a plan."""
     return _planned(inst, routes, method, book or PathBook(inst), deadline)[0]
 
