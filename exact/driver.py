@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mrta.clock import INCUMBENT_SHARE, Budget, Deadline
+from mrta.clock import FORBID_INCUMBENT_RETRY, INCUMBENT_SHARE, Budget, Deadline
 from mrta.exact.branching import RoutingTree
 from mrta.exact.leaf import settle_partition
 from mrta.exact.partition import Leaf, RoutingSearch
@@ -148,13 +148,18 @@ class _Run:
         return tree
 
     def incumbent(self) -> None:
-        """hga's plan, within its share of the budget."""
+        """hga's plan, within its share of the budget (forbid mode: once more, with
+        :data:`FORBID_INCUMBENT_RETRY` of the time left, if the share ended without a plan)."""
         from mrta.heuristics import hga
 
         limit, n = self.budget.limit, self.inst.n_tasks
         seconds = None if limit is None else min(INCUMBENT_SHARE * limit,
                                                  max(1.0, INCUMBENT_PER_TASK * n))
         sol = hga.solve(self.inst, seed=1, time_limit=seconds)
+        retry = FORBID_INCUMBENT_RETRY * self.deadline.left()
+        if not sol.status.has_solution and self.inst.forbid and 0.5 < retry < math.inf:
+            sol = hga.solve(self.inst, seed=1, time_limit=retry)
+            self.stats["incumbent_retry"] = True
         if sol.status.has_solution:
             self.stats["incumbent"] = f"hga: {float(sol.objective or 0):g}"
         self.offer(sol)

@@ -24,6 +24,9 @@ PLANNING_END = 0.95  # hga: the collision-aware paths are done by here; the last
 # than paying for collisions: hga and the peers end their routing search here instead
 FORBID_ROUTING_END = 0.5
 INCUMBENT_SHARE = 0.15  # exact beyond the subset master: hga's incumbent gets at most this share
+# forbid mode: when that share ended without a collision-free plan, hga tries once more with this
+# share of the time left (the tree rarely settles a partition at 200+ tasks; the plan is hga's)
+FORBID_INCUMBENT_RETRY = 0.5
 
 
 class OutOfTime(Exception):
