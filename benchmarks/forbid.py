@@ -4,7 +4,8 @@ the instances of reports/scale/, beside exact's proven bound.
     python benchmarks/forbid.py [--cases warehouse-10-20-10-2-1:200,warehouse-10-20-10-2-1:400,
                                          warehouse-20-40-10-2-2:1000]
                                 [--methods hga,pyvrp,ortools] [--budget 60] [--big-budget 120]
-                                [--seed 1] [--no-bound] [--out reports/forbid]
+                                [--seed 1] [--no-bound] [--no-relaxation]
+                                [--out reports/forbid]
     python benchmarks/forbid.py --proofs [--seeds 1] [--proof-limit 120]
 
 Each case is a map and a task count; its instance is benchmarks/scale.py's (the same generate
@@ -13,7 +14,11 @@ method runs once through ``mrta.methods.run(name, inst, seed=1, time_limit=T)`` 
 ``--budget``, ``--big-budget`` at 1000 tasks and more). Per row: status, validated cost,
 collisions (0 wherever there is a plan, or the script stops: a plan with a collision is
 infeasible in this mode), robots, the seconds to the first collision-free plan reported, the
-wall time, and the gap to exact's lower bound. The bound is ``exact`` with ``bound_only``
+wall time, the gap to exact's lower bound, and ``over_relaxation``: cost / relaxation - 1,
+where the relaxation is the routing cost (fixed + distance, the collisions' penalty taken off)
+of the pyvrp method's plan in penalty mode at the same budget (its own row, ``pyvrp-relaxation``;
+``--no-relaxation`` leaves it out): issue 21's yardstick, "the best collision-free-relaxation
+routing that PyVRP finds at the same budget". The bound is ``exact`` with ``bound_only``
 (branch-and-price on the collision-free routing relaxation, which bounds every plan in both
 modes) at the same budget; ``--no-bound`` leaves it out.
 
@@ -49,7 +54,8 @@ PROOFS = [("room-32-32-4", 8, 120, False), ("room-32-32-4", 24, 120, False),
 
 CASES = "warehouse-10-20-10-2-1:200,warehouse-10-20-10-2-1:400,warehouse-20-40-10-2-2:1000"
 COLUMNS = ["map", "tasks", "instance_seed", "budget", "method", "status", "cost", "collisions",
-           "robots", "first_free_s", "wall_s", "bound", "gap"]
+           "robots", "first_free_s", "wall_s", "bound", "gap", "relaxation", "over_relaxation"]
+RELAXATION = "pyvrp-relaxation"  # the row of the pyvrp method's routing in penalty mode
 
 
 def run(method: str, inst: mrta.Instance, budget: float, **options: Any) -> dict[str, Any]:
@@ -109,6 +115,8 @@ def main() -> None:
                     help="seconds a run at 1000 tasks or more (default 120)")
     ap.add_argument("--seed", type=int, default=1, help="generate seed (default 1)")
     ap.add_argument("--no-bound", action="store_true", help="no exact bound_only run")
+    ap.add_argument("--no-relaxation", action="store_true",
+                    help="no pyvrp run in penalty mode (the routing relaxation's yardstick)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "forbid"), help="output folder")
     ap.add_argument("--proofs", action="store_true", help="exact's proof targets instead")
     ap.add_argument("--seeds", default="1", help="generate seeds of --proofs (default 1)")
@@ -140,13 +148,30 @@ def main() -> None:
             got = run("exact", inst, budget, bound_only=True)
             bound = got["bound"]
             print(f"{inst.name}: exact bound_only {bound} in {got['wall_s']:.1f} s", flush=True)
+        relaxation = None
+        if not args.no_relaxation:
+            penalty = inst.variant(collision_mode="penalty")
+            got = run("pyvrp", penalty, budget)
+            relaxation = got["cost"] - penalty.penalty * got["collisions"]
+            print(f"{inst.name}: pyvrp's routing in penalty mode {relaxation:g} "
+                  f"({got['robots']} robots, {got['collisions']} collisions)", flush=True)
+            case_rows.append({"map": name, "tasks": tasks, "instance_seed": args.seed,
+                              "budget": budget, "method": RELAXATION, **got, "cost": relaxation,
+                              "collisions": None, "first_free_s": None, "bound": bound,
+                              "gap": None if not bound else (relaxation - bound) / relaxation,
+                              "relaxation": relaxation, "over_relaxation": 0.0})
+            case_rows[-1] = {k: case_rows[-1].get(k) for k in COLUMNS}
         for method in methods:
             got = run(method, inst, budget)
             got["bound"] = bound
             cost = got["cost"]
             got["gap"] = (None if cost is None or not bound else (cost - bound) / cost)
+            got["relaxation"] = relaxation
+            got["over_relaxation"] = (None if cost is None or not relaxation
+                                      else cost / relaxation - 1)
             row = {"map": name, "tasks": tasks, "instance_seed": args.seed, "budget": budget,
                    "method": method, **{k: got[k] for k in COLUMNS if k in got}}
+            row = {k: row.get(k) for k in COLUMNS}
             print(f"  {method}: {row['status']} cost {cost} collisions {got['collisions']} "
                   f"first free {got['first_free_s']} wall {got['wall_s']:.1f} s"
                   + (f" ({got['message']})" if cost is None else ""), flush=True)
@@ -158,9 +183,10 @@ def main() -> None:
                   f"{inst.robots} robots, battery {inst.battery}, budget {budget:g} s, exact "
                   f"bound {bound})")
             print_table(["method", "status", "cost", "robots", "collisions", "first_free_s",
-                         "wall_s", "gap"],
+                         "wall_s", "gap", "over_relaxation"],
                         [[r["method"], r["status"], r["cost"], r["robots"], r["collisions"],
-                          r["first_free_s"], r["wall_s"], r["gap"]] for r in case_rows])
+                          r["first_free_s"], r["wall_s"], r["gap"], r["over_relaxation"]]
+                         for r in case_rows])
         sys.stdout.write(buf.getvalue())
         printed.write(buf.getvalue())
     with open(out / "forbid.csv", "w", newline="") as fh:
