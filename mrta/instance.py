@@ -162,13 +162,20 @@ class Instance:
         """
         n, s, b = self.n_tasks, self.service_time, self.battery
         by_time = -(-n * (s + 1) // max(b - 1, 1))  # exact ceil: no float on large counts
+        return max(1, by_time, len(self.incompatible_tasks()))
+
+    def incompatible_tasks(self) -> list[int]:
+        """Task points (1..n) no two of which fit one route within the battery (each pair's
+        time, depot-i-j-depot or depot-j-i-depot with service, exceeds it), found greedily
+        from the farthest round trip in: each needs a robot of its own."""
+        n, s, b = self.n_tasks, self.service_time, self.battery
         d = self.open_paths.matrix
         clique: list[int] = []
         order = sorted(range(1, n + 1), key=lambda i: -(d[0, i] + d[i, 0]))
         for i in order:
             if all(_pair_time(d, i, j, s) > b for j in clique):
                 clique.append(i)
-        return max(1, by_time, len(clique))
+        return clique
 
     def content_hash(self) -> str:
         """A hash of everything that defines the problem (not of the file's layout)."""

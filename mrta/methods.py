@@ -225,7 +225,21 @@ class Method:
         if self.progress and on_progress is not None:
             checked["on_progress"] = on_progress
         t0 = now()
-        sol = fn(instance, seed=seed, time_limit=time_limit, **checked)
+        solved = instance
+        if instance.forbid:
+            from mrta.paths import departures
+
+            reason = departures.no_plan(instance)
+            if reason is not None:  # proven by counting, for every method alike
+                return Solution(instance.name, self.name, Status.INFEASIBLE, runtime_s=now() - t0,
+                                stats={"message": f"no collision-free plan exists: {reason}",
+                                       "proof": "depot exits (mrta.paths.departures)"})
+            cap = departures.fleet_cap(instance)
+            if cap < instance.robots:  # no plan uses more: the solvers search this fleet
+                solved = instance.variant(robots=cap)
+        sol = fn(solved, seed=seed, time_limit=time_limit, **checked)
+        if solved is not instance:
+            sol.stats.setdefault("fleet_cap", f"{solved.robots} (the depot's exits, no waits)")
         if sol.runtime_s is None:
             sol.runtime_s = now() - t0
         return self.certified(instance, sol)

@@ -15,6 +15,7 @@ from test_cli import mrta as run_cli
 import mrta
 from mrta import methods
 from mrta.errors import MrtaError
+from mrta.paths import departures
 
 CORRIDOR = ROOT / "instances" / "small" / "corridor-3x3.toml"
 # exact's optimum of the corridor: two robots, four vertex collisions paid for
@@ -163,8 +164,11 @@ def test_the_exact_methods_under_forbid_agree_with_the_exhaustive_search(name, m
 
 
 def test_milp_under_forbid_refuses_a_warm_start_that_collides(corridor, tmp_path):
+    # with waits: without them the depot's one exit proves at once that no plan exists
+    # (mrta.paths.departures), before any method looks at its options
+    waiting = dataclasses.replace(forbidding(corridor), allow_wait=True)
     with pytest.raises(MrtaError, match="the warm start is not a feasible solution"):
-        mrta.solve(forbidding(corridor), "milp", warm_start=str(PAID))
+        mrta.solve(waiting, "milp", warm_start=str(PAID))
 
 
 @pytest.mark.parametrize("method", ["hga", "ga", "pyvrp", "ortools"])
@@ -172,7 +176,8 @@ def test_milp_under_forbid_refuses_a_warm_start_that_collides(corridor, tmp_path
 def test_the_heuristics_under_forbid_return_a_collision_free_plan_or_none(name, method,
                                                                          exhaustive):
     """Never a plan with a collision: a validated collision-free plan, no cheaper than the
-    exhaustive optimum (hga finds it), or ``no_solution`` with its reason."""
+    exhaustive optimum (hga finds it), ``infeasible`` where the depot's exits prove there is
+    none, or ``no_solution`` with its reason."""
     if name not in exhaustive:
         pytest.skip("too large for the exhaustive search")
     if method in ("pyvrp", "ortools"):
@@ -184,6 +189,10 @@ def test_the_heuristics_under_forbid_return_a_collision_free_plan_or_none(name, 
         assert sol.objective >= best - 1e-6
         if method == "hga":
             assert sol.objective == pytest.approx(best)
+    elif sol.status == mrta.Status.INFEASIBLE:  # proven, by the depot's exits alone
+        assert best == float("inf") and not sol.routes
+        assert departures.no_plan(inst) is not None
+        assert "no collision-free plan exists" in sol.stats["message"]
     else:
         assert sol.status == mrta.Status.NO_SOLUTION and not sol.routes
         assert "collision" in sol.stats.get("message", "")
