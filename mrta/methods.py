@@ -227,13 +227,13 @@ class Method:
         t0 = now()
         solved = instance
         if instance.forbid:
-            from mrta.paths import departures
+            from mrta import departures
 
             reason = departures.no_plan(instance)
             if reason is not None:  # proven by counting, for every method alike
                 return Solution(instance.name, self.name, Status.INFEASIBLE, runtime_s=now() - t0,
                                 stats={"message": f"no collision-free plan exists: {reason}",
-                                       "proof": "depot exits (mrta.paths.departures)"})
+                                       "proof": "depot exits (mrta.departures)"})
             cap = departures.fleet_cap(instance)
             if cap < instance.robots:  # no plan uses more: the solvers search this fleet
                 solved = instance.variant(robots=cap)

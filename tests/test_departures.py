@@ -1,4 +1,4 @@
-"""mrta.paths.departures: the depot's exits bound what a collision-free plan can do, and what
+"""mrta.departures: the depot's exits bound what a collision-free plan can do, and what
 it proves is checked against the exhaustive search of tests/brute.py, written apart from it."""
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 import mrta
-from mrta import methods
-from mrta.paths import departures
+from mrta import departures, methods
 
 # A T: the depot (D) at the foot of a one-cell stem, a task (T) at each end of the bar.
 #   T.....T

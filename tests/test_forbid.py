@@ -13,9 +13,8 @@ from conftest import ROOT
 from test_cli import mrta as run_cli
 
 import mrta
-from mrta import methods
+from mrta import departures, methods
 from mrta.errors import MrtaError
-from mrta.paths import departures
 
 CORRIDOR = ROOT / "instances" / "small" / "corridor-3x3.toml"
 # exact's optimum of the corridor: two robots, four vertex collisions paid for
@@ -165,7 +164,7 @@ def test_the_exact_methods_under_forbid_agree_with_the_exhaustive_search(name, m
 
 def test_milp_under_forbid_refuses_a_warm_start_that_collides(corridor, tmp_path):
     # with waits: without them the depot's one exit proves at once that no plan exists
-    # (mrta.paths.departures), before any method looks at its options
+    # (mrta.departures), before any method looks at its options
     waiting = dataclasses.replace(forbidding(corridor), allow_wait=True)
     with pytest.raises(MrtaError, match="the warm start is not a feasible solution"):
         mrta.solve(waiting, "milp", warm_start=str(PAID))
