@@ -31,6 +31,7 @@ from mrta.solution import TOL, at_most, tol
 
 BIG = 1 << 30  # an edge flow bound that does not bind
 HEURISTIC_LABELS = 200_000  # labels of a heuristic pricing at most (the deadline may cut it)
+SPARSE = 20  # the heuristic pricing's arcs out of each task: its cheapest at the duals
 MAX_LABELS = 3_000_000  # per exact pricing
 LAST_SHARE = 0.85  # of the time left: an exact pricing's next try after its budget cut it
 MAX_RETRIES = 3  # such tries per node
@@ -168,6 +169,8 @@ class RoutingTree:
                 return NodeResult(bound, False, False)
             self.stats["cg_iterations"] += 1
             z, x, y = m.values()
+            if node.depth == 0:
+                self.stats["root_lp"] = z  # the restricted master's value, last seen
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
             pr.set_cuts(m.cuts, m.cut_duals(y))
             start = self.fixed - y[m.fleet_row]
@@ -177,7 +180,7 @@ class RoutingTree:
             if self.closes(bound):
                 self.stats["pricing_s"] += now() - t0
                 return NodeResult(bound, True, False, z, x)
-            routes, _, _, _ = pr.price(carc, allowed, comp, start, relaxed=True,
+            routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start, relaxed=True,
                                        max_labels=min(HEURISTIC_LABELS,
                                                       self.label_budget(deadline)),
                                        max_work=self.work_budget(deadline))
@@ -222,6 +225,20 @@ class RoutingTree:
                     return NodeResult(bound, pruned, complete, z, x, eliminated=gone)
             else:
                 self.stats["pricing_s"] += now() - t0
+
+    def sparse(self, carc: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """The heuristic pricing's graph: of each task's arcs, its SPARSE cheapest at the
+        current duals (and every arc to the depot)."""
+        if SPARSE <= 0 or self.n <= SPARSE:
+            return allowed
+        cost = np.where(allowed, carc, np.inf)
+        keep = np.zeros_like(allowed)
+        rows = np.arange(1, self.n + 1)
+        near = np.argpartition(cost[1:, 1:], SPARSE, axis=1)[:, :SPARSE] + 1
+        keep[rows[:, None], near] = True
+        keep[:, 0] = True
+        keep[0, :] = True
+        return keep & allowed
 
     def eliminate(self, z: float, carc: np.ndarray, allowed: np.ndarray,
                   comp: np.ndarray | None, start: float, least: float, cap: int
