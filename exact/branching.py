@@ -180,7 +180,8 @@ class RoutingTree:
             if self.closes(bound):
                 self.stats["pricing_s"] += now() - t0
                 return NodeResult(bound, True, False, z, x)
-            routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start, relaxed=True,
+            routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start,
+                                       relaxed=True,
                                        max_labels=min(HEURISTIC_LABELS,
                                                       self.label_budget(deadline)),
                                        max_work=self.work_budget(deadline))
@@ -227,8 +228,8 @@ class RoutingTree:
                 self.stats["pricing_s"] += now() - t0
 
     def sparse(self, carc: np.ndarray, allowed: np.ndarray) -> np.ndarray:
-        """The heuristic pricing's graph: of each task's arcs, its SPARSE cheapest at the
-        current duals (and every arc to the depot)."""
+        """The heuristic pricing's graph: of each task's arcs to other tasks, its SPARSE
+        cheapest at the current duals, and every arc to or from the depot."""
         if SPARSE <= 0 or self.n <= SPARSE:
             return allowed
         cost = np.where(allowed, carc, np.inf)

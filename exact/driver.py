@@ -156,10 +156,11 @@ class _Run:
         seconds = None if limit is None else min(INCUMBENT_SHARE * limit,
                                                  max(1.0, INCUMBENT_PER_TASK * n))
         sol = hga.solve(self.inst, seed=1, time_limit=seconds)
-        retry = FORBID_INCUMBENT_RETRY * self.deadline.left()
-        if not sol.status.has_solution and self.inst.forbid and 0.5 < retry < math.inf:
-            sol = hga.solve(self.inst, seed=1, time_limit=retry)
-            self.stats["incumbent_retry"] = True
+        if not sol.status.has_solution and self.inst.forbid and limit is not None:
+            retry = FORBID_INCUMBENT_RETRY * self.deadline.left()
+            if retry > 0.5:
+                sol = hga.solve(self.inst, seed=1, time_limit=retry)
+                self.stats["incumbent_retry"] = True
         if sol.status.has_solution:
             self.stats["incumbent"] = f"hga: {float(sol.objective or 0):g}"
         self.offer(sol)

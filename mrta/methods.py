@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from mrta import departures
 from mrta.clock import now
 from mrta.errors import MrtaError, check_seed, check_time_limit
 from mrta.instance import Instance
@@ -227,8 +228,6 @@ class Method:
         t0 = now()
         solved = instance
         if instance.forbid:
-            from mrta import departures
-
             reason = departures.no_plan(instance)
             if reason is not None:  # proven by counting, for every method alike
                 return Solution(instance.name, self.name, Status.INFEASIBLE, runtime_s=now() - t0,
