@@ -148,15 +148,17 @@ class _Run:
         return tree
 
     def incumbent(self) -> None:
-        """hga's plan, within its share of the budget (forbid mode: once more, with
-        :data:`FORBID_INCUMBENT_RETRY` of the time left, if the share ended without a plan)."""
+        """hga's plan, within its share of the budget (forbid mode, unless ``bound_only``:
+        once more, with :data:`FORBID_INCUMBENT_RETRY` of the time left, if the share ended
+        without a plan; a bound-only run keeps its time for the bound)."""
         from mrta.heuristics import hga
 
         limit, n = self.budget.limit, self.inst.n_tasks
         seconds = None if limit is None else min(INCUMBENT_SHARE * limit,
                                                  max(1.0, INCUMBENT_PER_TASK * n))
         sol = hga.solve(self.inst, seed=1, time_limit=seconds)
-        if not sol.status.has_solution and self.inst.forbid and limit is not None:
+        if (not sol.status.has_solution and self.inst.forbid and limit is not None
+                and not self.bound_only):
             retry = FORBID_INCUMBENT_RETRY * self.deadline.left()
             if retry > 0.5:
                 sol = hga.solve(self.inst, seed=1, time_limit=retry)

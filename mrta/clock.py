@@ -25,8 +25,10 @@ PLANNING_END = 0.95  # hga: the collision-aware paths are done by here; the last
 FORBID_ROUTING_END = 0.5
 INCUMBENT_SHARE = 0.15  # exact beyond the subset master: hga's incumbent gets at most this share
 # forbid mode: when that share ended without a collision-free plan, hga tries once more with this
-# share of the time left (the tree rarely settles a partition at 200+ tasks; the plan is hga's)
-FORBID_INCUMBENT_RETRY = 0.5
+# share of the time left (the tree rarely settles a partition at 200+ tasks; the plan is hga's;
+# at 0.5 the 5 s runs of benchmarks/limits.py on warehouse-10-20-10-2-1 at 200 and 400 tasks
+# still ended without one, where hga alone at 5 s finds one)
+FORBID_INCUMBENT_RETRY = 0.9
 
 
 class OutOfTime(Exception):
