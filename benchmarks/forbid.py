@@ -58,6 +58,15 @@ COLUMNS = ["map", "tasks", "instance_seed", "budget", "method", "status", "cost"
 RELAXATION = "pyvrp-relaxation"  # the row of the pyvrp method's routing in penalty mode
 
 
+def table_row(name: str, tasks: int, seed: int, budget: float, method: str,
+              got: dict[str, Any]) -> dict[str, Any]:
+    """One row of forbid.csv: the case, the method, and the run's figures in ``got``
+    (None for a column it lacks)."""
+    case = {"map": name, "tasks": tasks, "instance_seed": seed, "budget": budget,
+            "method": method}
+    return {k: case[k] if k in case else got.get(k) for k in COLUMNS}
+
+
 def run(method: str, inst: mrta.Instance, budget: float, **options: Any) -> dict[str, Any]:
     """One run, timed, with the time of its first collision-free plan."""
     first: list[float] = []
@@ -155,12 +164,11 @@ def main() -> None:
             relaxation = got["cost"] - penalty.penalty * got["collisions"]
             print(f"{inst.name}: pyvrp's routing in penalty mode {relaxation:g} "
                   f"({got['robots']} robots, {got['collisions']} collisions)", flush=True)
-            case_rows.append({"map": name, "tasks": tasks, "instance_seed": args.seed,
-                              "budget": budget, "method": RELAXATION, **got, "cost": relaxation,
-                              "collisions": None, "first_free_s": None, "bound": bound,
-                              "gap": None if not bound else (relaxation - bound) / relaxation,
-                              "relaxation": relaxation, "over_relaxation": 0.0})
-            case_rows[-1] = {k: case_rows[-1].get(k) for k in COLUMNS}
+            case_rows.append(table_row(
+                name, tasks, args.seed, budget, RELAXATION,
+                {**got, "cost": relaxation, "collisions": None, "first_free_s": None,
+                 "bound": bound, "gap": None if not bound else (relaxation - bound) / relaxation,
+                 "relaxation": relaxation, "over_relaxation": 0.0}))
         for method in methods:
             got = run(method, inst, budget)
             got["bound"] = bound
@@ -169,9 +177,7 @@ def main() -> None:
             got["relaxation"] = relaxation
             got["over_relaxation"] = (None if cost is None or not relaxation
                                       else cost / relaxation - 1)
-            row = {"map": name, "tasks": tasks, "instance_seed": args.seed, "budget": budget,
-                   "method": method, **{k: got[k] for k in COLUMNS if k in got}}
-            row = {k: row.get(k) for k in COLUMNS}
+            row = table_row(name, tasks, args.seed, budget, method, got)
             print(f"  {method}: {row['status']} cost {cost} collisions {got['collisions']} "
                   f"first free {got['first_free_s']} wall {got['wall_s']:.1f} s"
                   + (f" ({got['message']})" if cost is None else ""), flush=True)
