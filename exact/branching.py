@@ -126,15 +126,29 @@ class RoutingTree:
                                     + 1e-9))
         return max(hi, 0)
 
-    def dual_bound(self, z: float, least_rc: float, cap: int) -> float:
-        """The better of the Lagrangian bound z + K min(0, rc*) and Farley's z c_min /
-        (c_min - rc*) for a lower bound rc* on every route's reduced cost."""
+    def dual_bound(self, z: float, least_rc: float, fleet: tuple[int, int], cap: int,
+                   mu: float = 0.0) -> float:
+        """The best of three bounds from the LP's value z, its fleet row's dual ``mu`` and a
+        lower bound rc* on every route's reduced cost (:doc:`docs/exact.md`, the bound at
+        every iteration): the Lagrangian z + K min(0, rc*), Farley's z c_min / (c_min - rc*),
+        and the least over fleet sizes k of the larger of the Lagrangian with exactly k
+        routes and k routes' fixed costs plus every task's cheapest way in."""
         if not math.isfinite(least_rc):
             return -math.inf
         m = min(0.0, least_rc)
         lagrange = z + cap * m
         farley = z * self.c_min / (self.c_min - m) if z > 0 and self.c_min > 0 else -math.inf
-        return max(lagrange, farley)
+        best = max(lagrange, farley)
+        lo, hi = fleet
+        if lo <= cap:
+            # z less the fleet row's share (at the bound the dual says is active); routes
+            # cost at least rc* + mu less the task rows' share each
+            rest = z - mu * (lo if mu > 0 else hi if mu < 0 else 0)
+            k = np.arange(max(lo, 0), cap + 1, dtype=np.float64)
+            per = np.maximum(rest + k * (least_rc + mu),
+                             k * self.fixed + self.dc * self.moves_floor)
+            best = max(best, float(per.min()))
+        return best
 
     # -- one node -------------------------------------------------------------------------
 
@@ -176,7 +190,8 @@ class RoutingTree:
             start = self.fixed - y[m.fleet_row]
             t0 = now()
             comp = pr.completion(carc, allowed, deadline.seconds())
-            bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), cap))
+            bound = max(bound, self.dual_bound(z, pr.bound(carc, allowed, comp, start), rows.fleet,
+                                               cap, y[m.fleet_row]))
             if self.closes(bound):
                 self.stats["pricing_s"] += now() - t0
                 return NodeResult(bound, True, False, z, x)
@@ -202,7 +217,8 @@ class RoutingTree:
                 self.stats["exact_s"] += now() - t1
                 new = m.add(routes, forbidden)
                 if complete:  # every route's reduced cost is at least ``least``
-                    bound = max(bound, self.dual_bound(z, min(least, -TOL), cap))
+                    bound = max(bound, self.dual_bound(z, min(least, -TOL), rows.fleet, cap,
+                                                       y[m.fleet_row]))
                 self.stats["pricing_s"] += now() - t0
                 if not new:
                     pruned = self.closes(bound)

@@ -186,8 +186,8 @@ def test_every_column_generation_bound_is_below_the_routing_optimum(seed, monkey
     seen = []
     real = tree.dual_bound
 
-    def spy(z, least, cap):
-        b = real(z, least, cap)
+    def spy(*args):
+        b = real(*args)
         seen.append(b)
         return b
 
