@@ -1,7 +1,8 @@
 """The exact decomposition on generated instances of the benchmark maps.
 
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
-        [--parts small,large,bounds] [--parts scale] [--strategy subset|branch-and-price]
+        [--parts small,large,bounds] [--parts scale] [--parts proofs --seeds 1,2,3]
+        [--strategy subset|branch-and-price]
 
 small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 with 8 to 16
 tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks) within
@@ -15,6 +16,10 @@ seconds; then the largest task count proven optimal on each map and the bounds' 
 
 --strategy names the routing master of every case it can run (``exact.driver.solve_with``;
 the subset master up to 16 tasks only); without it, ``exact.solve`` chooses.
+
+proofs (not in the default parts): issue 22's proof targets on every --seeds (default 1,2,3),
+120 s each: warehouse-10-20-10-2-1 with waits, battery 300, 30 tasks with 6 robots and 40 with
+8; random-32-32-20, battery 120, 60 tasks with 8 robots; then how many were proven.
 
 scale (not in the default parts; 13 minutes measured): every instance of the scale benchmark's
 table (reports/scale/scale.csv, written by benchmarks/scale.py) rebuilt, its bound_only bound
@@ -46,13 +51,17 @@ LARGE = [("room-32-32-4.map", 24, 120, False, 60.0),
          ("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0),
          ("random-32-32-20.map", 40, 120, False, 120.0)]
 BOUNDS = [("random-32-32-20.map", n, 120, False, 120.0) for n in (100, 200, 400)]
+# issue 22's proof targets: (map, tasks, battery, waits, limit, robots), on every --seeds
+PROOFS = [("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0, 6),
+          ("warehouse-10-20-10-2-1.map", 40, 300, True, 120.0, 8),
+          ("random-32-32-20.map", 60, 120, False, 120.0, 8)]
 
 
 def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
-        bound_only: bool = False, strategy: str | None = None
+        bound_only: bool = False, strategy: str | None = None, robots: int | None = None
         ) -> tuple[list[object], mrta.Solution, float]:
-    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
-                             seed=seed, allow_wait=wait)
+    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=robots or n,
+                             battery=battery, seed=seed, allow_wait=wait)
     t0 = time.perf_counter()
     if strategy is None or (strategy == "subset" and n > MAX_TASKS):
         sol = exact.solve(inst, time_limit=limit, bound_only=bound_only)
@@ -122,6 +131,7 @@ def main() -> None:
     ap.add_argument("--tasks", default="8,10,12,14,16")
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seeds", default="1,2,3", help="the proofs part's generate seeds")
     ap.add_argument("--parts", default="small,large,bounds")
     ap.add_argument("--strategy", choices=STRATEGIES, default=None,
                     help="the routing master (default: exact.solve's choice)")
@@ -151,9 +161,22 @@ def main() -> None:
                        if c is not None)
             if sol.bound is not None:
                 ratios.append((n, sol.bound / best, best))
+    proofs = []
+    if "proofs" in parts:
+        for name, n, battery, wait, limit, fleet in PROOFS:
+            for seed in (int(x) for x in args.seeds.split(",")):
+                row, sol, seconds = run(name, n, battery, wait, limit, seed,
+                                        strategy=args.strategy, robots=fleet)
+                proofs.append([row[0], row[1], seed, fleet, *row[2:]])
     if rows:
         print_table(["map", "tasks", "limit", "status", "proof", "cost", "bound", "gap",
                      "robots", "collisions", "iterations", "nodes", "seconds"], rows)
+    if proofs:
+        print_table(["map", "tasks", "seed", "fleet", "limit", "status", "proof", "cost",
+                     "bound", "gap", "robots", "collisions", "iterations", "nodes", "seconds"],
+                    proofs)
+        proven = sum(1 for r in proofs if r[5] == str(mrta.Status.OPTIMAL) and r[-1] <= r[4])
+        print(f"proofs: {proven} of {len(proofs)} proven optimal within their limit")
     for name in sorted(largest):
         print(f"{name}: largest task count proven optimal within its limit: {largest[name]}")
     for n, ratio, best in ratios:
