@@ -70,8 +70,11 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
     found: list[tuple[int, tuple[int, ...]]] = []
     best = [INF]
     calls = [0]
+    # every task still to come is entered from another task of the tour (the depot is not
+    # passed mid-route): at least its cheapest such arc
+    into = {k: min((int(d[i, k]) for i in tasks if i != k), default=0) for k in tasks}
 
-    def dfs(prefix: list[int], length: int, left: set[int], limit: float) -> None:
+    def dfs(prefix: list[int], length: int, left: set[int], rest: int, limit: float) -> None:
         calls[0] += 1
         if calls[0] % 1024 == 0:  # a call is about a microsecond: the clock every thousand
             clock.check()
@@ -80,22 +83,26 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
             found.append((total, tuple(prefix)))
             best[0] = min(best[0], total)
             return
+        home = min(int(d[k, 0]) for k in left)  # the last task is one of these
         for j in sorted(left):
             step = int(d[prefix[-1] if prefix else 0, j])
             if step >= UNREACHABLE:
                 continue
-            # the way home from j is at least d[j, 0] (triangle inequality)
-            if length + step + int(d[j, 0]) > limit:
+            # the way on from j: at least d[j, 0] (triangle inequality), and at least the
+            # tasks after j, each entered at its cheapest arc, then home from the last
+            after = rest - into[j]
+            if length + step + max(int(d[j, 0]), after + home) > limit:
                 continue
             prefix.append(j)
             left.discard(j)
-            dfs(prefix, length + step, left, limit)
+            dfs(prefix, length + step, left, after, limit)
             left.add(j)
             prefix.pop()
             if len(found) > 50 * MAX_ORDERS:
                 raise GiveUp("too many task orders within the slack")
 
-    dfs([], 0, set(tasks), INF if len(tasks) <= 7 else _greedy_tour(d, tasks) + slack)
+    dfs([], 0, set(tasks), sum(into.values()),
+        INF if len(tasks) <= 7 else _greedy_tour(d, tasks) + slack)
     if not found:
         return []
     shortest = min(t for t, _ in found)

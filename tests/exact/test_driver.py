@@ -123,6 +123,35 @@ def test_the_order_enumeration_answers_to_the_clock():
     assert candidate_orders(d, range(1, 4), 0, Deadline.never())
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("slack", [0, 2, 5, 10])
+def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack):
+    """Against every permutation of 8 tasks (beyond 7 the search prunes) on Manhattan
+    distances, which keep the triangle inequality that its bounds use."""
+    import itertools
+
+    from mrta.exact.cbs import MAX_ORDERS, GiveUp, candidate_orders
+
+    rng = np.random.default_rng(seed)
+    pts = rng.integers(0, 12, size=(9, 2))
+    d = np.abs(pts[:, None, :] - pts[None, :, :]).sum(axis=2)
+
+    def tour(order):
+        stops = [0, *order, 0]
+        return sum(int(d[a, b]) for a, b in itertools.pairwise(stops))
+
+    every = {o: tour(o) for o in itertools.permutations(range(1, 9))}
+    shortest = min(every.values())
+    want = {o for o, t in every.items() if t <= shortest + slack}
+    if len(want) > MAX_ORDERS:
+        with pytest.raises(GiveUp):
+            candidate_orders(d, range(1, 9), slack, Deadline.never())
+        return
+    got = candidate_orders(d, range(1, 9), slack, Deadline.never())
+    assert set(got) == want and len(got) == len(want)
+    assert [tour(o) for o in got] == sorted(tour(o) for o in got)
+
+
 @pytest.mark.parametrize("strategy", STRATEGIES)
 def test_both_routing_masters_prove_that_no_routing_fits_the_battery_and_fleet(strategy):
     """Three corner tasks, one robot, a battery for two of them at most: infeasible, proven
