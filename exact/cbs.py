@@ -98,11 +98,14 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
             dfs(prefix, length + step, left, after, limit)
             left.add(j)
             prefix.pop()
-            if len(found) > 50 * MAX_ORDERS:
+            if len(found) > most:
                 raise GiveUp("too many task orders within the slack")
 
+    # with Held-Karp's length every order found is within the slack: past MAX_ORDERS the
+    # answer is known (a greedy start finds orders above it too)
+    most = MAX_ORDERS if 7 < len(tasks) <= HELD_KARP_MAX else 50 * MAX_ORDERS
     dfs([], 0, set(tasks), sum(into.values()),
-        INF if len(tasks) <= 7 else _greedy_tour(d, tasks) + slack)
+        INF if len(tasks) <= 7 else _tour_bound(d, tasks, clock) + slack)
     if not found:
         return []
     shortest = min(t for t, _ in found)
@@ -110,6 +113,52 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
     if len(orders) > MAX_ORDERS:
         raise GiveUp(f"{len(orders)} task orders within the slack")
     return [o for _, o in orders]
+
+
+HELD_KARP_MAX = 14  # tasks (0.6 s of Held-Karp; 2.7 s at 16): beyond, a greedy tour starts
+# the order search
+
+
+def _tour_bound(d: np.ndarray, tasks: Sequence[int], clock: Deadline) -> float:
+    """The shortest tour's length (Held-Karp) up to :data:`HELD_KARP_MAX` tasks, a greedy
+    tour's beyond: where the order search starts, as a limit no order above it is needed."""
+    if len(tasks) <= HELD_KARP_MAX:
+        return shortest_tour(d, tasks, clock)
+    return _greedy_tour(d, tasks)
+
+
+def shortest_tour(d: np.ndarray, tasks: Sequence[int], deadline: Deadline | None = None
+                  ) -> float:
+    """The fewest moves of a tour from the depot (row 0) through ``tasks`` and back, along
+    shortest legs (Held-Karp over the tasks' subsets; inf if a leg does not exist). Raises
+    :class:`mrta.clock.OutOfTime` past ``deadline``."""
+    clock = deadline or Deadline.never()
+    t = np.asarray(list(tasks), dtype=np.int64)
+    k = len(t)
+    if k == 0:
+        return 0.0
+    legs = d[np.ix_(t, t)].astype(np.float64)
+    legs[legs >= UNREACHABLE] = INF
+    out = d[0, t].astype(np.float64)
+    back = d[t, 0].astype(np.float64)
+    out[out >= UNREACHABLE] = INF
+    back[back >= UNREACHABLE] = INF
+    best = np.full((1 << k, k), INF)
+    for i in range(k):
+        best[1 << i, i] = out[i]
+    bits = 1 << np.arange(k)
+    for mask in range(1, 1 << k):
+        if mask % 1024 == 0:
+            clock.check()
+        row = best[mask]
+        if not np.isfinite(row).any():
+            continue
+        reach = (row[:, None] + legs).min(axis=0)  # the least way to each task from the set
+        for j in np.flatnonzero((mask & bits) == 0):
+            nxt = mask | int(bits[j])
+            if reach[j] < best[nxt, j]:
+                best[nxt, j] = reach[j]
+    return float((best[(1 << k) - 1] + back).min())
 
 
 def _greedy_tour(d: np.ndarray, tasks: Sequence[int]) -> float:
@@ -277,6 +326,12 @@ def settle(inst: Instance, subsets: Sequence[Sequence[int]], cutoff: float,
     dc, pen = inst.distance_cost, inst.penalty
     tours = []
     for sub in subsets:
+        if len(sub) <= HELD_KARP_MAX:
+            length = shortest_tour(d, sub, clock)
+            if not math.isfinite(length):  # a task set no robot can tour
+                return cutoff, None, True
+            tours.append(int(length))
+            continue
         orders = candidate_orders(d, sub, 0, clock)
         stops = [0, *orders[0], 0]
         tours.append(sum(int(d[a, b]) for a, b in itertools.pairwise(stops)))

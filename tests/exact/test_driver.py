@@ -126,11 +126,12 @@ def test_the_order_enumeration_answers_to_the_clock():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("slack", [0, 2, 5, 10])
 def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack):
-    """Against every permutation of 8 tasks (beyond 7 the search prunes) on Manhattan
-    distances, which keep the triangle inequality that its bounds use."""
+    """Against every permutation of 8 tasks (beyond 7 the search prunes, from Held-Karp's
+    shortest tour) on Manhattan distances, which keep the triangle inequality that its
+    bounds use."""
     import itertools
 
-    from mrta.exact.cbs import MAX_ORDERS, GiveUp, candidate_orders
+    from mrta.exact.cbs import MAX_ORDERS, GiveUp, candidate_orders, shortest_tour
 
     rng = np.random.default_rng(seed)
     pts = rng.integers(0, 12, size=(9, 2))
@@ -143,6 +144,7 @@ def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack):
     every = {o: tour(o) for o in itertools.permutations(range(1, 9))}
     shortest = min(every.values())
     want = {o for o, t in every.items() if t <= shortest + slack}
+    assert shortest_tour(d, range(1, 9)) == shortest
     if len(want) > MAX_ORDERS:
         with pytest.raises(GiveUp):
             candidate_orders(d, range(1, 9), slack, Deadline.never())
