@@ -35,6 +35,7 @@ from mrta.collisions import Conflict, Constraint, find_conflicts, positions
 from mrta.grid import UNREACHABLE
 from mrta.instance import Instance
 from mrta.paths.planner import settle_step, trace_back
+from mrta.paths.routing_bound import held_karp
 
 INF = math.inf
 MAX_ORDERS = 400  # task orders per robot within the slack; beyond, the search gives up
@@ -115,8 +116,7 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
     return [o for _, o in orders]
 
 
-HELD_KARP_MAX = 14  # tasks (0.6 s of Held-Karp; 2.7 s at 16): beyond, a greedy tour starts
-# the order search
+HELD_KARP_MAX = 16  # tasks (0.1 s of Held-Karp at 16): beyond, a greedy tour starts the search
 
 
 def _tour_bound(d: np.ndarray, tasks: Sequence[int], clock: Deadline) -> float:
@@ -130,35 +130,15 @@ def _tour_bound(d: np.ndarray, tasks: Sequence[int], clock: Deadline) -> float:
 def shortest_tour(d: np.ndarray, tasks: Sequence[int], deadline: Deadline | None = None
                   ) -> float:
     """The fewest moves of a tour from the depot (row 0) through ``tasks`` and back, along
-    shortest legs (Held-Karp over the tasks' subsets; inf if a leg does not exist). Raises
-    :class:`mrta.clock.OutOfTime` past ``deadline``."""
-    clock = deadline or Deadline.never()
-    t = np.asarray(list(tasks), dtype=np.int64)
-    k = len(t)
-    if k == 0:
+    shortest legs (:func:`mrta.paths.routing_bound.held_karp` on their rows of ``d``; inf
+    if a leg does not exist). Raises :class:`mrta.clock.OutOfTime` past ``deadline``."""
+    if not len(tasks):
         return 0.0
-    legs = d[np.ix_(t, t)].astype(np.float64)
-    legs[legs >= UNREACHABLE] = INF
-    out = d[0, t].astype(np.float64)
-    back = d[t, 0].astype(np.float64)
-    out[out >= UNREACHABLE] = INF
-    back[back >= UNREACHABLE] = INF
-    best = np.full((1 << k, k), INF)
-    for i in range(k):
-        best[1 << i, i] = out[i]
-    bits = 1 << np.arange(k)
-    for mask in range(1, 1 << k):
-        if mask % 1024 == 0:
-            clock.check()
-        row = best[mask]
-        if not np.isfinite(row).any():
-            continue
-        reach = (row[:, None] + legs).min(axis=0)  # the least way to each task from the set
-        for j in np.flatnonzero((mask & bits) == 0):
-            nxt = mask | int(bits[j])
-            if reach[j] < best[nxt, j]:
-                best[nxt, j] = reach[j]
-    return float((best[(1 << k) - 1] + back).min())
+    points = [0, *tasks]
+    sub = d[np.ix_(points, points)].astype(np.float64)
+    sub[sub >= UNREACHABLE] = np.inf
+    h, _ = held_karp(sub, deadline)
+    return float(np.min(h[-1] + sub[1:, 0]))
 
 
 def _greedy_tour(d: np.ndarray, tasks: Sequence[int]) -> float:

@@ -28,12 +28,13 @@ class RoutingOptimum:
     subsets: tuple[int, ...] = ()  # the same tours as bitmasks (bit j = task point j+1)
 
 
-def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
-    """(moves, table): ``moves[S]`` is the fewest moves of a tour depot -> tasks S -> depot
-    (inf where it breaks the battery with service); ``table[S, j]`` is Held-Karp's fewest
-    moves from the depot through S ending at task j, to recover the order."""
-    n = inst.n_tasks
-    d = inst.paths.matrix.astype(np.float64)
+def held_karp(d: np.ndarray, deadline: Deadline | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(table, popcount) over the points 1..n of the distance matrix ``d`` (0 the depot):
+    ``table[S, j]`` is the fewest moves from the depot through the set S ending at j, one
+    layer of subsets at a time (all last points at once); ``popcount[S]`` is |S|. Raises
+    :class:`mrta.clock.OutOfTime` past ``deadline`` (checked a layer at a time)."""
+    n = d.shape[0] - 1
     full = 1 << n
     h = np.full((full, n), np.inf)
     for j in range(n):
@@ -43,12 +44,23 @@ def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
     for j in range(n):
         popcount += (masks >> j) & 1
     dt = d[1:, 1:]
-    for size in range(2, n + 1):  # one layer of subsets at a time, all last tasks at once
+    for size in range(2, n + 1):
+        if deadline is not None:
+            deadline.check()
         layer = masks[popcount == size]
         for j in range(n):
             with_j = layer[(layer >> j) & 1 == 1]
             prev = with_j ^ (1 << j)
             h[with_j, j] = np.min(h[prev] + dt[:, j][None, :], axis=1)
+    return h, popcount
+
+
+def subset_tours(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
+    """(moves, table): ``moves[S]`` is the fewest moves of a tour depot -> tasks S -> depot
+    (inf where it breaks the battery with service); ``table[S, j]`` is Held-Karp's fewest
+    moves from the depot through S ending at task j, to recover the order."""
+    d = inst.paths.matrix.astype(np.float64)
+    h, popcount = held_karp(d)
     moves = np.min(h + d[1:, 0][None, :], axis=1)
     moves[0] = 0.0
     moves[popcount * inst.service_time + moves > inst.battery] = np.inf
