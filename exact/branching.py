@@ -127,7 +127,7 @@ class RoutingTree:
         return max(hi, 0)
 
     def dual_bound(self, z: float, least_rc: float, fleet: tuple[int, int], cap: int,
-                   mu: float = 0.0) -> float:
+                   mu: float) -> float:
         """The best of three bounds from the LP's value z, its fleet row's dual ``mu`` and a
         lower bound rc* on every route's reduced cost (:doc:`docs/exact.md`, the bound at
         every iteration): the Lagrangian z + K min(0, rc*), Farley's z c_min / (c_min - rc*),

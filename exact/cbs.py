@@ -62,10 +62,13 @@ class GiveUp(Exception):
 
 
 def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
-                     deadline: Deadline | None = None) -> list[tuple[int, ...]]:
+                     deadline: Deadline | None = None, shortest: int | None = None
+                     ) -> list[tuple[int, ...]]:
     """Every order of ``tasks`` (points) whose tour along shortest legs is within ``slack``
-    moves of the shortest one, cheapest first. Raises :class:`GiveUp` past the order limit,
-    :class:`mrta.clock.OutOfTime` past ``deadline``."""
+    moves of the shortest one, cheapest first; ``shortest``, that tour's length where the
+    caller knows it (else Held-Karp's up to :data:`HELD_KARP_MAX` tasks, a greedy tour's
+    beyond). Raises :class:`GiveUp` past the order limit, :class:`mrta.clock.OutOfTime`
+    past ``deadline``."""
     tasks = list(tasks)
     clock = deadline or Deadline.never()
     found: list[tuple[int, tuple[int, ...]]] = []
@@ -102,11 +105,20 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
             if len(found) > most:
                 raise GiveUp("too many task orders within the slack")
 
-    # with Held-Karp's length every order found is within the slack: past MAX_ORDERS the
-    # answer is known (a greedy start finds orders above it too)
-    most = MAX_ORDERS if 7 < len(tasks) <= HELD_KARP_MAX else 50 * MAX_ORDERS
-    dfs([], 0, set(tasks), sum(into.values()),
-        INF if len(tasks) <= 7 else _tour_bound(d, tasks, clock) + slack)
+    limit: float = INF  # up to 7 tasks, every order
+    exact = False
+    if len(tasks) > 7:
+        if shortest is None and len(tasks) <= HELD_KARP_MAX:
+            length = shortest_tour(d, tasks, clock)
+            if not math.isfinite(length):  # no tour along legs that exist
+                return []
+            shortest = int(length)
+        exact = shortest is not None
+        limit = (shortest if shortest is not None else _greedy_tour(d, tasks)) + slack
+    # from the shortest tour's length every order found is within the slack: past
+    # MAX_ORDERS the answer is known (a greedy start finds orders above it too)
+    most = MAX_ORDERS if exact else 50 * MAX_ORDERS
+    dfs([], 0, set(tasks), sum(into.values()), limit)
     if not found:
         return []
     shortest = min(t for t, _ in found)
@@ -116,15 +128,8 @@ def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
     return [o for _, o in orders]
 
 
-HELD_KARP_MAX = 16  # tasks (0.1 s of Held-Karp at 16): beyond, a greedy tour starts the search
-
-
-def _tour_bound(d: np.ndarray, tasks: Sequence[int], clock: Deadline) -> float:
-    """The shortest tour's length (Held-Karp) up to :data:`HELD_KARP_MAX` tasks, a greedy
-    tour's beyond: where the order search starts, as a limit no order above it is needed."""
-    if len(tasks) <= HELD_KARP_MAX:
-        return shortest_tour(d, tasks, clock)
-    return _greedy_tour(d, tasks)
+HELD_KARP_MAX = 16  # tasks (0.1 s of Held-Karp at 16): beyond, a greedy tour starts the
+# order search
 
 
 def shortest_tour(d: np.ndarray, tasks: Sequence[int], deadline: Deadline | None = None
@@ -323,7 +328,7 @@ def settle(inst: Instance, subsets: Sequence[Sequence[int]], cutoff: float,
         slack = min(slack, math.floor((cutoff - value) / dc - 1e-9))
     lows = []
     for sub, tour in zip(subsets, tours, strict=True):
-        orders = candidate_orders(d, sub, slack, clock)
+        orders = candidate_orders(d, sub, slack, clock, shortest=tour)
         services = inst.service_time * len(sub)
         horizon = inst.battery if inst.allow_wait else min(inst.battery,
                                                               tour + slack + services)
