@@ -62,25 +62,28 @@ def settle_partition(inst: Instance, routes: Sequence[Sequence[int]], value: flo
     if not search or deadline.passed():  # the partition keeps its routing value as its bound
         return Settled(planned, False, value)
     cutoff = min(incumbent, cost)
+    lower = [value]  # what the search's rounds have proven: nothing of the partition below
     try:
-        found = _by_search(inst, routes, planned, cutoff, deadline, stats)
+        found = _by_search(inst, routes, planned, cutoff, deadline, stats, lower)
     except OutOfTime:
         stats["cbs_out_of_time"] = stats.get("cbs_out_of_time", 0) + 1
-        return Settled(planned, False, value)
+        return Settled(planned, False, lower[-1])
     if found is not None:
         return found
     return _by_milp(inst, routes, value, planned, cutoff, deadline, stats, threads, log)
 
 
 def _by_search(inst: Instance, routes: Sequence[Sequence[int]], planned: Solution | None,
-               cutoff: float, deadline: Deadline, stats: dict[str, Any]) -> Settled | None:
-    """Conflict-based search (:mod:`exact.cbs`), or None when it gives up."""
+               cutoff: float, deadline: Deadline, stats: dict[str, Any],
+               lower: list[float]) -> Settled | None:
+    """Conflict-based search (:mod:`exact.cbs`), or None when it gives up; ``lower`` gets
+    each value below which its rounds have proven nothing of the partition."""
     if not inst.pass_through:
         stats["cbs_skipped"] = stats.get("cbs_skipped", 0) + 1
         stats.setdefault("cbs_why", "the low level does not model the no-pass-through rule")
         return None
     try:
-        _, paths, _ = settle(inst, routes, cutoff, deadline)
+        _, paths, _ = settle(inst, routes, cutoff, deadline, proven=lower.append)
     except GiveUp as why:
         stats["cbs_gave_up"] = stats.get("cbs_gave_up", 0) + 1
         stats.setdefault("cbs_why", str(why))

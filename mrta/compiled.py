@@ -194,3 +194,131 @@ def space_time_step(leaving: np.ndarray, nb: np.ndarray, move_add: np.ndarray, s
                     slot = wait_code
             new[k, c] = value
             arg[k, c] = slot
+
+
+@njit(cache=True)
+def constrained_tour(nb: np.ndarray, depot: int, targets: np.ndarray, s: int, dc: float,
+                     allow_wait: bool, horizon: int, live_k: np.ndarray, live_c: np.ndarray,
+                     ahead: np.ndarray, forbid_ptr: np.ndarray, forbid_cells: np.ndarray,
+                     pin_at: np.ndarray, last_pin: int, move_ptr: np.ndarray,
+                     move_cells: np.ndarray, move_slots: np.ndarray, back: np.ndarray
+                     ) -> tuple[float, int, int]:
+    """The low level of exact's conflict-based search (:class:`mrta.exact.cbs.LowLevel`):
+    the cheapest path from the depot through ``targets`` (corridor cells, in order) and back
+    onto the depot, under the node's constraints, over (time, stage, cell).
+
+    Only the (stage, cell) pairs ``live_k``, ``live_c`` are searched (those a path within
+    the slack can be in); ``ahead[k, c]`` is the least distance cost still to come from
+    there, so the search stops once no state can beat the best return. Constraints, per
+    step u (arrays of ``horizon + 2``): the cells ``forbid_cells[forbid_ptr[u]:forbid_ptr[u
+    + 1]]`` are barred, ``pin_at[u]`` (or -1) is the only cell allowed, and the moves into
+    ``move_cells`` by slot ``move_slots`` (from ``move_ptr``) are barred at the move's start
+    u. ``back[t, k, c]`` gets each state's predecessor code (the move's slot, then wait,
+    serve, depot-wait, instant), read by :func:`mrta.paths.planner.trace_back`. Returns
+    (cost, end step, the cell before the depot), end step -1 where no path exists.
+
+    Profile that made it compiled: a 40-task warehouse partition with a 19-task route spent
+    58.4 of 60 s in 132 low-level plans in numpy (0.44 s each, 300 steps over 20 stages);
+    the compiled step over every (stage, cell) took them to 0.15 s each."""
+    m = targets.shape[0]
+    stages = m + 1
+    n_cells, dirs = nb.shape
+    wait_code, serve_code = dirs, dirs + 1
+    depot_wait_code, instant_code = dirs + 2, dirs + 3
+    cost = np.full((stages, n_cells), np.inf)
+    new = np.full((stages, n_cells), np.inf)
+    cost[0, depot] = 0.0
+    back[0, :, :] = -1
+    ring = np.full((s + 1, stages), np.inf)  # services ending at step u: ring[u % (s + 1)]
+    barred = np.zeros((n_cells, dirs), dtype=np.bool_)
+    best_end, end_t, end_cell = np.inf, -1, -1
+    n_live = live_k.shape[0]
+    for t in range(horizon):
+        if s > 0:  # a service of the stage's task starting now ends at t + s
+            for k in range(m):
+                j = targets[k]
+                c = cost[k, j]
+                if c == np.inf or t + s > horizon:
+                    continue
+                ok = True
+                for u in range(t + 1, t + s + 1):
+                    if pin_at[u] >= 0 and pin_at[u] != j:
+                        ok = False
+                    for q in range(forbid_ptr[u], forbid_ptr[u + 1]):
+                        if forbid_cells[q] == j:
+                            ok = False
+                    if not ok:
+                        break
+                slot = (t + s) % (s + 1)
+                if ok and c < ring[slot, k + 1]:
+                    ring[slot, k + 1] = c
+        if t + 1 > last_pin:  # back onto the depot from a neighbour: the route ends
+            low, at = np.inf, -1
+            for q in range(dirs):
+                a = nb[depot, q]
+                if a >= 0 and cost[m, a] < low:
+                    low, at = cost[m, a], a
+            if at >= 0 and low + dc < best_end - 1e-9:
+                best_end, end_t, end_cell = low + dc, t + 1, at
+        floor = np.inf  # the cheapest any state can still end at
+        for i in range(n_live):
+            v = cost[live_k[i], live_c[i]] + ahead[live_k[i], live_c[i]]
+            if v < floor:
+                floor = v
+        for slot in range(s + 1):
+            for k in range(1, stages):
+                v = ring[slot, k] + ahead[k, targets[k - 1]]
+                if v < floor:
+                    floor = v
+        if floor == np.inf or (floor >= best_end - 1e-9 and t + 1 > last_pin):
+            break
+        for q in range(move_ptr[t], move_ptr[t + 1]):
+            barred[move_cells[q], move_slots[q]] = True
+        arg = back[t + 1]
+        new[:, :] = np.inf
+        arg[:, :] = -1
+        for i in range(n_live):
+            k, c = live_k[i], live_c[i]
+            best, slot = np.inf, 0
+            for d in range(dirs):
+                a = nb[c, d]
+                if a >= 0 and not barred[c, d]:
+                    v = cost[k, a] + dc
+                    if v < best:
+                        best, slot = v, d
+            if allow_wait and cost[k, c] < best:
+                best, slot = cost[k, c], wait_code
+            new[k, c] = best
+            arg[k, c] = slot
+        for q in range(move_ptr[t], move_ptr[t + 1]):
+            barred[move_cells[q], move_slots[q]] = False
+        for k in range(stages):  # the depot is never entered mid-route, but may be waited at
+            new[k, depot] = np.inf
+            arg[k, depot] = -1
+        if allow_wait and cost[0, depot] < np.inf:
+            new[0, depot] = cost[0, depot]
+            arg[0, depot] = depot_wait_code
+        if s > 0:
+            slot = (t + 1) % (s + 1)
+            for k in range(1, stages):
+                j = targets[k - 1]
+                if ring[slot, k] < new[k, j]:
+                    new[k, j] = ring[slot, k]
+                    arg[k, j] = serve_code
+                ring[slot, k] = np.inf
+        else:  # arriving at the next task serves it at once
+            for k in range(m):
+                j = targets[k]
+                if new[k, j] < new[k + 1, j]:
+                    new[k + 1, j] = new[k, j]
+                    arg[k + 1, j] = instant_code
+        for q in range(forbid_ptr[t + 1], forbid_ptr[t + 2]):
+            new[:, forbid_cells[q]] = np.inf
+        p = pin_at[t + 1]
+        if p >= 0:
+            for k in range(stages):
+                keep = new[k, p]
+                new[k, :] = np.inf
+                new[k, p] = keep
+        cost, new = new, cost
+    return best_end, end_t, end_cell

@@ -123,16 +123,20 @@ def test_the_order_enumeration_answers_to_the_clock():
     assert candidate_orders(d, range(1, 4), 0, Deadline.never())
 
 
+@pytest.mark.parametrize("held_karp", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("slack", [0, 2, 5, 10])
-def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack):
-    """Against every permutation of 8 tasks (beyond 7 the search prunes, from Held-Karp's
-    shortest tour) on Manhattan distances, which keep the triangle inequality that its
-    bounds use."""
+def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack, held_karp,
+                                                                  monkeypatch):
+    """Against every permutation of 8 tasks on Manhattan distances (which keep the triangle
+    inequality that the depth-first search's bounds use): Held-Karp's best-first stream, and
+    the depth-first search it hands over to beyond HELD_KARP_MAX tasks."""
     import itertools
 
-    from mrta.exact.cbs import MAX_ORDERS, GiveUp, candidate_orders, shortest_tour
+    from mrta.exact import cbs
 
+    if not held_karp:
+        monkeypatch.setattr(cbs, "HELD_KARP_MAX", 7)
     rng = np.random.default_rng(seed)
     pts = rng.integers(0, 12, size=(9, 2))
     d = np.abs(pts[:, None, :] - pts[None, :, :]).sum(axis=2)
@@ -144,12 +148,19 @@ def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack):
     every = {o: tour(o) for o in itertools.permutations(range(1, 9))}
     shortest = min(every.values())
     want = {o for o, t in every.items() if t <= shortest + slack}
-    assert shortest_tour(d, range(1, 9)) == shortest
-    if len(want) > MAX_ORDERS:
-        with pytest.raises(GiveUp):
-            candidate_orders(d, range(1, 9), slack, Deadline.never())
+    assert cbs.Orders(d, range(1, 9)).shortest == shortest
+    if held_karp:  # made one at a time, cheapest first, each at its tour's length
+        stream = cbs.Orders(d, range(1, 9)).within(slack)
+        made = []
+        while (item := stream.get(len(made))) is not None:
+            made.append(item)
+        assert [t for t, _ in made] == sorted(every[o] for o in want)
+        assert all(every[o] == t for t, o in made)
+    if len(want) > cbs.MAX_ORDERS:
+        with pytest.raises(cbs.GiveUp):
+            cbs.candidate_orders(d, range(1, 9), slack, Deadline.never())
         return
-    got = candidate_orders(d, range(1, 9), slack, Deadline.never())
+    got = cbs.candidate_orders(d, range(1, 9), slack, Deadline.never())
     assert set(got) == want and len(got) == len(want)
     assert [tour(o) for o in got] == sorted(tour(o) for o in got)
 
