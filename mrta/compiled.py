@@ -252,11 +252,13 @@ def constrained_tour(nb: np.ndarray, depot: int, targets: np.ndarray, s: int, dc
                 slot = (t + s) % (s + 1)
                 if ok and c < ring[slot, k + 1]:
                     ring[slot, k + 1] = c
+        for q in range(move_ptr[t], move_ptr[t + 1]):
+            barred[move_cells[q], move_slots[q]] = True
         if t + 1 > last_pin:  # back onto the depot from a neighbour: the route ends
             low, at = np.inf, -1
             for q in range(dirs):
                 a = nb[depot, q]
-                if a >= 0 and cost[m, a] < low:
+                if a >= 0 and not barred[depot, q] and cost[m, a] < low:
                     low, at = cost[m, a], a
             if at >= 0 and low + dc < best_end - 1e-9:
                 best_end, end_t, end_cell = low + dc, t + 1, at
@@ -272,8 +274,6 @@ def constrained_tour(nb: np.ndarray, depot: int, targets: np.ndarray, s: int, dc
                     floor = v
         if floor == np.inf or (floor >= best_end - 1e-9 and t + 1 > last_pin):
             break
-        for q in range(move_ptr[t], move_ptr[t + 1]):
-            barred[move_cells[q], move_slots[q]] = True
         arg = back[t + 1]
         new[:, :] = np.inf
         arg[:, :] = -1

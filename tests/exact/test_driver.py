@@ -174,3 +174,109 @@ def test_both_routing_masters_prove_that_no_routing_fits_the_battery_and_fleet(s
         '[tasks]\ncells = [1, 3, 9]\n[robots]\ncount = 1\nbattery = 11\n'))
     sol = solve_with(strategy, inst)
     assert sol.status == Status.INFEASIBLE and sol.routes == [] and sol.bound is None
+
+
+def _cheapest_path(inst, order, cons):
+    """Exhaustive reference for the conflict-based search's low level: the fewest moves of a
+    path from the depot serving ``order`` (points) and back within the battery under
+    ``cons``, over every (time, cell, stage, service steps left) state, None if there is none.
+    A robot may wait (where allowed) except on the depot after leaving it, serves a task by
+    staying in its cell for the service time (at once when 0), and ends on entering the
+    depot with every task served, after the last pinned step."""
+    g, depot, s = inst.grid, inst.depot, inst.service_time
+    cells = [inst.tasks[j - 1] for j in order]
+    m = len(cells)
+    last_pin = max((t for t, _ in cons.pin), default=-1)
+    pins = dict(cons.pin)
+
+    def allowed(t, cell):
+        return (t, cell) not in cons.forbid and pins.get(t, cell) == cell
+
+    free = np.flatnonzero(g.free)
+    nbrs = {int(c): [int(x) for x in row if x >= 0]
+            for c, row in zip(free, g.neighbors_of(free), strict=True)}
+    states = {(depot, 0, 0): 0}  # (cell, stage, service steps left) -> fewest moves
+    best = None
+    for t in range(inst.battery):
+        nxt: dict[tuple[int, int, int], int] = {}
+
+        def reach(key, moves, nxt=nxt):
+            if key not in nxt or moves < nxt[key]:
+                nxt[key] = moves
+
+        for (cell, k, left), moves in states.items():
+            if left:  # serving: stay
+                if allowed(t + 1, cell):
+                    reach((cell, k + (left == 1), left - 1), moves)
+                continue
+            if k < m and cell == cells[k] and s == 0:
+                raise AssertionError("instant services are settled on arrival")
+            if k < m and cell == cells[k] and allowed(t + 1, cell):  # start a service
+                reach((cell, k + (s == 1), s - 1), moves)
+            if inst.allow_wait and (cell != depot or k == 0) and allowed(t + 1, cell):
+                reach((cell, k, 0), moves)
+            for nbr in nbrs[cell]:
+                if (t, cell, nbr) in cons.no_move:
+                    continue
+                if nbr == depot:
+                    if k == m and t + 1 > last_pin:
+                        best = moves + 1 if best is None else min(best, moves + 1)
+                    continue
+                if not allowed(t + 1, nbr):
+                    continue
+                k2 = k
+                while s == 0 and k2 < m and nbr == cells[k2]:
+                    k2 += 1
+                reach((nbr, k2, 0), moves + 1)
+        states = nxt
+    return best
+
+
+@pytest.mark.parametrize("seed", range(16))
+def test_the_low_level_finds_the_cheapest_constrained_path(seed):
+    """LowLevel.best (lazy orders, per-order corridors, the compiled kernel) against the
+    exhaustive reference above, under random vertex, pin and move constraints, over every
+    order of three tasks on a 4 x 4 grid with a wall, with and without waits and services."""
+    import itertools
+
+    from mrta.exact import cbs
+
+    rng = np.random.default_rng(seed)
+    wait, service = bool(seed % 2), int(seed // 2 % 4)
+    inst = instance_from_dict(tomllib.loads(
+        'name = "low"\n[grid]\nwidth = 4\nheight = 4\nrows = ["....", ".@@.", "....", "...."]\n'
+        f'[depot]\ncell = 13\n[tasks]\ncells = [1, 4, 8]\nservice_time = {service}\n'
+        f'[robots]\ncount = 1\nbattery = {16 + 2 * service}\n'
+        f'[motion]\nallow_wait = {str(wait).lower()}\n'))
+    free = [int(c) for c in np.flatnonzero(inst.grid.free)]
+    orders = cbs.Orders(inst.paths.matrix, (1, 2, 3)).within(inst.battery)
+    for _ in range(4):
+        cons, path = cbs.Constraints(), None
+        for _ in range(5):  # each constraint on the path the last one left, as CBS adds them
+            kind = int(rng.integers(3))
+            t = int(rng.integers(1, len(path) - 1 if path is not None and len(path) > 2 else 12))
+            here = path[t] if path is not None and t < len(path) else free[
+                int(rng.integers(len(free)))]
+            if kind == 0:
+                cons = cbs.Constraints(cons.forbid | {(t, here)}, cons.pin, cons.no_move)
+            elif kind == 1 and not any(u == t for u, _ in cons.pin):
+                cell = free[int(rng.integers(len(free)))]
+                cons = cbs.Constraints(cons.forbid, cons.pin | {(t, cell)}, cons.no_move)
+            elif path is not None and t + 1 < len(path) and path[t] != path[t + 1]:
+                cons = cbs.Constraints(cons.forbid, cons.pin,
+                                       cons.no_move | {(t, path[t], path[t + 1])})
+            want = [_cheapest_path(inst, o, cons) for o in itertools.permutations((1, 2, 3))]
+            least = min((w for w in want if w is not None), default=None)
+            low = cbs.LowLevel(inst, orders, inst.battery, inst.battery)
+            cost, path = low.best(cons)
+            if least is None:
+                assert path is None, cons
+                break
+            assert cost == pytest.approx(inst.distance_cost * least), cons
+            assert path[0] == path[-1] == inst.depot and len(path) - 1 <= inst.battery
+            for u, c in cons.pin:
+                assert path[u] == c
+            for u, c in cons.forbid:
+                assert u >= len(path) or path[u] != c
+            for u, a, b in cons.no_move:
+                assert u + 1 >= len(path) or (path[u], path[u + 1]) != (a, b)
