@@ -63,7 +63,7 @@ class GiveUp(Exception):
 
 
 HELD_KARP_MAX = 19  # tasks (1.2 s and 40 MB of Held-Karp at 19, 0.1 s at 16): beyond, a
-# depth-first search from a greedy tour enumerates the orders
+# depth-first search enumerates the orders (:func:`_depth_first`)
 
 
 class Orders:
