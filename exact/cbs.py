@@ -155,21 +155,6 @@ class Orders:
                     heapq.heappush(self.heap, (fi, self.pops * 64 + i, rest, i, order, gi))
 
 
-def candidate_orders(d: np.ndarray, tasks: Sequence[int], slack: int,
-                     deadline: Deadline | None = None) -> list[tuple[int, ...]]:
-    """Every order of ``tasks`` (points) whose tour along shortest legs is within ``slack``
-    moves of the shortest one, cheapest first (:class:`Orders`, all of them). Raises
-    :class:`GiveUp` past :data:`MAX_ORDERS`, :class:`mrta.clock.OutOfTime` past
-    ``deadline``."""
-    stream = Orders(d, tasks, deadline).within(slack)
-    out: list[tuple[int, ...]] = []
-    while (item := stream.get(len(out))) is not None:
-        if len(out) == MAX_ORDERS:
-            raise GiveUp("too many task orders within the slack")
-        out.append(item[1])
-    return out
-
-
 def _depth_first(d: np.ndarray, tasks: Sequence[int], slack: int, clock: Deadline,
                  shortest: int | None) -> list[tuple[int, tuple[int, ...]]]:
     """(moves, order) of every order within ``slack`` of the shortest tour, cheapest first,

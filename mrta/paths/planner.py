@@ -209,8 +209,9 @@ def settle_step(inst: Instance, new: np.ndarray, arg: np.ndarray, cost: np.ndarr
                 ending: Sequence[tuple[int, float]], tasks: Sequence[int], depot_wait: float,
                 depot_wait_code: int, serve_code: int, instant_code: int) -> None:
     """The end of one step of the space-time search (``new``/``arg`` at stage x cell, from
-    ``cost`` one step before), shared with exact's conflict-based search: the depot is never
-    entered mid-route but may be waited at first (at ``depot_wait`` a step); the services in
+    ``cost`` one step before; :func:`mrta.compiled.constrained_tour`, exact's conflict-based
+    search, ends its steps the same way in compiled form): the depot is never entered
+    mid-route but may be waited at first (at ``depot_wait`` a step); the services in
     ``ending`` ((stage, cost) pairs) end now at their task; with no service time, arriving at
     the next task serves it at once."""
     new[:, depot] = np.inf

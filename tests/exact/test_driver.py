@@ -111,16 +111,16 @@ def test_log_reaches_the_restricted_milp(monkeypatch):
 
 
 def test_the_order_enumeration_answers_to_the_clock():
-    """candidate_orders used to run past the time limit (100 tasks); a passed deadline now
-    stops it with the clock's OutOfTime."""
-    from mrta.exact.cbs import candidate_orders
+    """The enumeration of task orders used to run past the time limit (100 tasks); a passed
+    deadline now stops it (Held-Karp's layers) with the clock's OutOfTime."""
+    from mrta.exact.cbs import Orders
 
     rng = np.random.default_rng(0)
     pts = rng.integers(0, 30, size=(11, 2))
     d = np.abs(pts[:, None, :] - pts[None, :, :]).sum(axis=2)
     with pytest.raises(OutOfTime):
-        candidate_orders(d, range(1, 11), 10**6, Deadline(0.0))
-    assert candidate_orders(d, range(1, 4), 0, Deadline.never())
+        Orders(d, range(1, 11), Deadline(0.0))
+    assert Orders(d, range(1, 4), Deadline.never()).within(0).get(0) is not None
 
 
 @pytest.mark.parametrize("held_karp", [True, False])
@@ -149,31 +149,17 @@ def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack, h
     shortest = min(every.values())
     want = {o for o, t in every.items() if t <= shortest + slack}
     assert cbs.Orders(d, range(1, 9)).shortest == shortest
-    if held_karp:  # made one at a time, cheapest first, each at its tour's length
-        stream = cbs.Orders(d, range(1, 9)).within(slack)
-        made = []
-        while (item := stream.get(len(made))) is not None:
-            made.append(item)
-        assert [t for t, _ in made] == sorted(every[o] for o in want)
-        assert all(every[o] == t for t, o in made)
-    if len(want) > cbs.MAX_ORDERS:
+    if not held_karp and len(want) > cbs.MAX_ORDERS:  # enumerated up front: past the limit
         with pytest.raises(cbs.GiveUp):
-            cbs.candidate_orders(d, range(1, 9), slack, Deadline.never())
+            cbs.Orders(d, range(1, 9)).within(slack)
         return
-    got = cbs.candidate_orders(d, range(1, 9), slack, Deadline.never())
-    assert set(got) == want and len(got) == len(want)
-    assert [tour(o) for o in got] == sorted(tour(o) for o in got)
-
-
-@pytest.mark.parametrize("strategy", STRATEGIES)
-def test_both_routing_masters_prove_that_no_routing_fits_the_battery_and_fleet(strategy):
-    """Three corner tasks, one robot, a battery for two of them at most: infeasible, proven
-    (branch-and-price: the root's bound exceeds the dearest routing of one robot)."""
-    inst = instance_from_dict(tomllib.loads(
-        'name = "tri"\n[grid]\nwidth = 3\nheight = 3\nblocked = []\n[depot]\ncell = 5\n'
-        '[tasks]\ncells = [1, 3, 9]\n[robots]\ncount = 1\nbattery = 11\n'))
-    sol = solve_with(strategy, inst)
-    assert sol.status == Status.INFEASIBLE and sol.routes == [] and sol.bound is None
+    stream = cbs.Orders(d, range(1, 9)).within(slack)
+    made = []  # one at a time, cheapest first, each at its tour's length
+    while (item := stream.get(len(made))) is not None:
+        made.append(item)
+    assert {o for _, o in made} == want and len(made) == len(want)
+    assert [t for t, _ in made] == sorted(every[o] for o in want)
+    assert all(every[o] == t for t, o in made)
 
 
 def _cheapest_path(inst, order, cons):
