@@ -287,29 +287,21 @@ class LowLevel:
             nbrs = inst.grid.neighbors_of(cells)
             k = np.minimum(np.searchsorted(cells, nbrs), len(cells) - 1)
             nb = np.where((nbrs >= 0) & (cells[k] == nbrs), k, -1)
-            # in stage k (k tasks served) a robot still goes to the order's task k, then
-            # along the tour's legs home: at least that many moves
-            stops = [*order, 0]
-            legs = [int(self.inst.paths.matrix[a, b]) for a, b in itertools.pairwise(stops)]
-            free = inst.grid.index[cells]
-            ahead = np.empty((len(stops), len(cells)))
-            for stage, point in enumerate(stops):
-                moves_to = inst.paths.dist[point, free].astype(np.float64)
-                moves_to[moves_to < 0] = INF
-                ahead[stage] = moves_to + sum(legs[stage:])
-            depot = int(np.searchsorted(cells, inst.depot))  # rows of d leave the depot
-            ahead[:, depot] = [int(inst.paths.matrix[0, p]) + sum(legs[k:]) if p else 0
-                               for k, p in enumerate(stops)]
-            # a path within the slack is in stage k only where the moves it has made (at
-            # least the legs so far, then from the last task served) and those ahead fit
-            done = np.empty_like(ahead)
-            for stage, point in enumerate([0, *order]):
-                moves_from = inst.paths.dist[point, free].astype(np.float64)
-                moves_from[moves_from < 0] = INF
-                done[stage] = moves_from + (sum(legs[:stage - 1]) + int(
-                    inst.paths.matrix[0, order[0]]) if stage else 0)
-            done[:, depot] = INF
-            done[0, depot] = 0.0
+            # stage k (k tasks served): the moves made are at least the legs to the point
+            # served last (the depot at k = 0) plus its moves to the cell; those left, the
+            # moves from the cell to the next stop plus the legs after it
+            points = [0, *order]
+            legs = [int(inst.paths.matrix[a, b]) for a, b in itertools.pairwise([*points, 0])]
+            rows = inst.paths.dist[np.asarray(points)][:, inst.grid.index[cells]].astype(np.float64)
+            rows[rows < 0] = INF
+            depot = int(np.searchsorted(cells, inst.depot))
+            rows[1:, depot] = inst.paths.matrix[0, order]  # rows of d leave the depot
+            rows[0, depot] = 0.0
+            before = np.concatenate(([0], np.cumsum(legs)))  # [k]: the legs to point k
+            after = before[-1] - before  # [k]: the legs from point k home
+            ahead = rows[np.roll(np.arange(len(points)), -1)] + after[1:, None]
+            done = rows + before[:-1, None]
+            done[1:, depot] = INF  # the depot is not passed mid-route
             live_k, live_c = np.nonzero(done + ahead <= moves + extra)
             self.frames[order] = _Frame(cells, nb, depot, ahead, moves, extra,
                                         live_k.astype(np.int64), live_c.astype(np.int64))
