@@ -162,6 +162,17 @@ def test_the_order_enumeration_finds_every_order_within_the_slack(seed, slack, h
     assert all(every[o] == t for t, o in made)
 
 
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_both_routing_masters_prove_that_no_routing_fits_the_battery_and_fleet(strategy):
+    """Three corner tasks, one robot, a battery for two of them at most: infeasible, proven
+    (branch-and-price: the root's bound exceeds the dearest routing of one robot)."""
+    inst = instance_from_dict(tomllib.loads(
+        'name = "tri"\n[grid]\nwidth = 3\nheight = 3\nblocked = []\n[depot]\ncell = 5\n'
+        '[tasks]\ncells = [1, 3, 9]\n[robots]\ncount = 1\nbattery = 11\n'))
+    sol = solve_with(strategy, inst)
+    assert sol.status == Status.INFEASIBLE and sol.routes == [] and sol.bound is None
+
+
 def _cheapest_path(inst, order, cons):
     """Exhaustive reference for the conflict-based search's low level: the fewest moves of a
     path from the depot serving ``order`` (points) and back within the battery under
