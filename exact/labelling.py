@@ -14,7 +14,14 @@ cheapest such route.
   which the master's partitioning rows (a task counted once per visit) then price correctly.
 - **Dominance.** At the same task, label A dominates B if A's time, cost and memory are no
   larger (time, cost) and a subset (memory): every extension of B is an extension of A, no
-  dearer.
+  dearer. The labels at a task are kept in lists by the first 8 bits of their memory, so a
+  new label is compared only with those whose memory could be a subset (to be dominated) or
+  a superset (to dominate) of its own, and a list whose bounds on time and cost rule every
+  label out is not walked (the buckets of Sadykov, Uchoa and Pessoa 2021, keyed by memory
+  instead of by resource). On an exact labelling of 105,275 labels at 60 tasks on
+  random-32-32-20 (seed 1), the forward search did about 7,700 comparisons and extensions a
+  label with one list a task and took 3.15 s; with the lists, about 750 and 1.1 s (the same
+  labels, the same routes).
 - **Completion bounds.** ``completion[j, r]`` is the cheapest way from j (served) home within r
   steps over q-routes (walks without 2-cycles): a lower bound on every completion, by dynamic
   programming over the remaining battery. A label that cannot reach a negative reduced cost is
@@ -39,6 +46,7 @@ from mrta.compiled import njit
 INF = np.inf
 MAX_WORK = 1 << 62  # no work limit
 COMPLETION_RATE = 3.4e-8  # s a (task, task, step) of completion_table: 20.6 s at 1001^2 x 601
+KEY_BITS = 8  # memory bits that key the label lists (2^8 lists a task)
 MAX_COMPLETION_STEPS = 20_000  # above this battery, no completion table (memory): no pruning
 
 
@@ -128,14 +136,6 @@ def _grow(a: np.ndarray, size: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _widen(a: np.ndarray, width: int) -> np.ndarray:
-    """``a`` (rows x columns) copied into the first columns of a rows x ``width`` array."""
-    b = np.empty((a.shape[0], width), dtype=a.dtype)
-    b[:, : a.shape[1]] = a
-    return b
-
-
-@njit(cache=True)
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
           relaxed: bool, max_labels: int, max_work: int, max_routes: int, tol: float,
@@ -149,6 +149,9 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     steps) joined by the arc i -> j to a label at j read backwards (moves and services are
     symmetric, so a label from the depot to j is also a way from j home). Every elementary
     route splits so at its last task within ``half`` steps; joins need disjoint memories.
+    A join is looked for only while it could lower the least reduced cost or enter the
+    ``max_routes`` cheapest (labels by cost at each task, so a search stops at the first
+    too dear, and a label at i whose cheapest join is too dear ends the search at i).
     ``prize[j]`` is task j's dual (counted in both halves of a join, so given back once).
 
     Subset-row cuts (Jepsen et al. 2008) on task triplets: ``cut_of[j]`` has bit k set if
@@ -176,14 +179,21 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     lcut = np.zeros(cap, dtype=np.int64)
     lpar = np.empty(cap, dtype=np.int64)
     alive = np.empty(cap, dtype=np.bool_)
-    ncap = 16
-    at = np.empty((n1, ncap), dtype=np.int64)
-    at_t = np.empty((n1, ncap), dtype=np.int64)
-    at_c = np.empty((n1, ncap), dtype=np.float64)
-    at_m = np.empty((n1, ncap), dtype=np.int64)
-    at_b = np.empty((n1, ncap), dtype=np.int64)
+    # the labels at task j with memory bits ``low`` (the first KEY_BITS places of ng[j]) form
+    # the list head[j * keys + low], linked by lnext: a label can be dominated only by one
+    # whose memory is a subset of its own, and dominate only one whose memory is a superset,
+    # so a dominance test walks those lists alone (relaxed: one list per task)
+    low = (1 << min(width, KEY_BITS)) - 1 if not relaxed else 0
+    keys = low + 1
+    head = np.full(n1 * keys, -1, dtype=np.int64)
+    lnext = np.empty(cap, dtype=np.int64)
+    # per list, bounds on its labels' time and cost (kept on insertion, never tightened on
+    # removal, so still bounds): a list none of whose labels can pass a test is not walked
+    kmin_t = np.zeros(n1 * keys, dtype=np.int64)
+    kmax_t = np.zeros(n1 * keys, dtype=np.int64)
+    kmin_c = np.zeros(n1 * keys)
+    kmax_c = np.zeros(n1 * keys)
     n_cuts = cut_pen.shape[0]
-    cnt = np.zeros(n1, dtype=np.int64)
     lnode[0], ltime[0], lcost[0], lmask[0], lpar[0], alive[0] = 0, 0, start_cost, 0, -1, True
     nl = 1
     # buckets by time: labels are processed in order of time (every arc takes >= 1 step)
@@ -260,43 +270,69 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                     p = pos[i, node]
                     if p >= 0 and (m >> p) & 1:
                         nm |= np.int64(1) << q
-            # dominance against the labels at j (their time, cost and memory kept beside
-            # the list, so the scan reads contiguous memory)
+            # dominance: first by a label whose memory is a subset of nm, then of the
+            # labels whose memory is a superset
             dominated = False
-            k = 0
-            row_t, row_c, row_m, row_b = at_t[j], at_c[j], at_m[j], at_b[j]
-            work += cnt[j]
-            while k < cnt[j]:
-                ot, oc, om, ob = row_t[k], row_c[k], row_m[k], row_b[k]
-                if ot <= nt and oc <= nc + 1e-12 and (relaxed or (om & ~nm) == 0):
-                    extra = 0.0
-                    if n_cuts and not relaxed:
-                        odd = ob & ~nb
-                        if odd:
-                            for q in range(n_cuts):
-                                if (odd >> q) & 1:
-                                    extra += cut_pen[q]
-                    if oc + extra <= nc + 1e-12:
-                        dominated = True
-                        break
-                if nt <= ot and nc <= oc and (relaxed or (nm & ~om) == 0):
-                    extra = 0.0
-                    if n_cuts and not relaxed:
-                        odd = nb & ~ob
-                        if odd:
-                            for q in range(n_cuts):
-                                if (odd >> q) & 1:
-                                    extra += cut_pen[q]
-                    if nc + extra <= oc:
-                        alive[at[j, k]] = False
-                        last = cnt[j] - 1
-                        at[j, k], row_t[k], row_c[k], row_m[k], row_b[k] = (
-                            at[j, last], row_t[last], row_c[last], row_m[last], row_b[last])
-                        cnt[j] = last
-                        continue
-                k += 1
+            s = nm & low
+            base = j * keys
+            sub = s
+            while True:
+                work += 1
+                key = base + sub
+                k = head[key]
+                if k >= 0 and (kmin_t[key] > nt or kmin_c[key] > nc + 1e-12):
+                    k = -1
+                while k >= 0:
+                    work += 1
+                    if (ltime[k] <= nt and lcost[k] <= nc + 1e-12
+                            and (relaxed or (lmask[k] & ~nm) == 0)):
+                        extra = 0.0
+                        if n_cuts and not relaxed:
+                            odd = lcut[k] & ~nb
+                            if odd:
+                                for q in range(n_cuts):
+                                    if (odd >> q) & 1:
+                                        extra += cut_pen[q]
+                        if lcost[k] + extra <= nc + 1e-12:
+                            dominated = True
+                            break
+                    k = lnext[k]
+                if dominated or sub == 0:
+                    break
+                sub = (sub - 1) & s
             if dominated:
                 continue
+            sup = s
+            while sup <= low:
+                work += 1
+                prev = -1
+                key = base + sup
+                k = head[key]
+                if k >= 0 and (kmax_t[key] < nt or kmax_c[key] < nc):
+                    k = -1
+                while k >= 0:
+                    work += 1
+                    after = lnext[k]
+                    if (nt <= ltime[k] and nc <= lcost[k]
+                            and (relaxed or (nm & ~lmask[k]) == 0)):
+                        extra = 0.0
+                        if n_cuts and not relaxed:
+                            odd = nb & ~lcut[k]
+                            if odd:
+                                for q in range(n_cuts):
+                                    if (odd >> q) & 1:
+                                        extra += cut_pen[q]
+                        if nc + extra <= lcost[k]:
+                            alive[k] = False
+                            if prev < 0:
+                                head[key] = after
+                            else:
+                                lnext[prev] = after
+                            k = after
+                            continue
+                    prev = k
+                    k = after
+                sup = (sup + 1) | s
             if nl >= max_labels:
                 complete = False
                 continue
@@ -309,40 +345,59 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                 lcut = _grow(lcut, cap)
                 lpar = _grow(lpar, cap)
                 alive = _grow(alive, cap)
+                lnext = _grow(lnext, cap)
             lnode[nl], ltime[nl], lcost[nl], lmask[nl], lpar[nl], alive[nl] = (
                 j, nt, nc, nm, li, True)
             lcut[nl] = nb
-            if cnt[j] == at.shape[1]:
-                width2 = 2 * at.shape[1]
-                at, at_t, at_c = _widen(at, width2), _widen(at_t, width2), _widen(at_c, width2)
-                at_m, at_b = _widen(at_m, width2), _widen(at_b, width2)
-            at[j, cnt[j]] = nl
-            at_t[j, cnt[j]], at_c[j, cnt[j]], at_m[j, cnt[j]] = nt, nc, nm
-            at_b[j, cnt[j]] = nb
-            cnt[j] += 1
+            key = base + s
+            if head[key] < 0:
+                kmin_t[key], kmax_t[key], kmin_c[key], kmax_c[key] = nt, nt, nc, nc
+            else:
+                kmin_t[key], kmax_t[key] = min(kmin_t[key], nt), max(kmax_t[key], nt)
+                kmin_c[key], kmax_c[key] = min(kmin_c[key], nc), max(kmax_c[key], nc)
+            lnext[nl] = head[key]
+            head[key] = nl
             heapq.heappush(heap, (nt, nl))
             nl += 1
     if half < battery and work <= max_work:
         # the joins: every label within half way, by an arc, to a label read backwards
         # (cheapest first at each task, so a join search stops at the first too dear)
+        count = np.zeros(n1 + 1, dtype=np.int64)
+        for li in range(1, nl):
+            if alive[li]:
+                count[lnode[li] + 1] += 1
+        start = np.cumsum(count)
+        fill = start.copy()
+        ids = np.empty(start[n1], dtype=np.int64)
+        for li in range(1, nl):
+            if alive[li]:
+                ids[fill[lnode[li]]] = li
+                fill[lnode[li]] += 1
         alive_at = [np.empty(0, dtype=np.int64) for _ in range(n1)]
+        cheapest = np.full(n1, INF)  # the least cost of a label at j
         for j in range(1, n1):
-            ids = np.empty(cnt[j], dtype=np.int64)
-            q = 0
-            for k in range(cnt[j]):
-                if alive[at[j, k]]:
-                    ids[q] = at[j, k]
-                    q += 1
-            ids = ids[:q]
-            alive_at[j] = ids[np.argsort(lcost[ids])]
+            here = ids[start[j]: start[j + 1]]
+            alive_at[j] = here[np.argsort(lcost[here])]
+            if here.shape[0]:
+                cheapest[j] = lcost[alive_at[j][0]]
+        # a join is of use if it lowers the least reduced cost or is negative and among the
+        # max_routes cheapest: ``dear`` is the reduced cost from which it is of none
+        limit = -tol if nroutes < max_routes else min(-tol, rcost[worst])
+        dear = max(best_rc, limit)
         for i in range(1, n1):
             if work > max_work:
                 complete = False
                 break
+            step_in = INF  # the least cost of an arc from i and a label at its end
+            for j in range(1, n1):
+                if j != i and allowed[i, j]:
+                    step_in = min(step_in, carc[i, j] + prize[j] + cheapest[j])
             for a in alive_at[i]:
                 if work > max_work:
                     break  # the loop over i says so
                 t1, c1, m1 = ltime[a], lcost[a], lmask[a]
+                if c1 - start_cost + step_in >= dear:
+                    break  # and so for every dearer label at i
                 if t1 > half:
                     continue
                 work += n1
@@ -354,7 +409,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                     for b in alive_at[j]:
                         work += 1
                         rc = base + lcost[b]
-                        if rc >= -tol and rc >= best_rc:
+                        if rc >= dear:
                             break
                         if ltime[b] > room:
                             continue
@@ -365,7 +420,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                                 for q in range(n_cuts):
                                     if (both >> q) & 1:
                                         rc += cut_pen[q]
-                                if rc >= -tol and rc >= best_rc:
+                                if rc >= dear:
                                     continue
                         clash = False
                         for q in range(width):
@@ -388,6 +443,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                             elif rc < rcost[worst]:
                                 rcost[worst], rlab[worst], rlab2[worst] = rc, a, b
                                 worst = int(np.argmax(rcost))
+                        limit = -tol if nroutes < max_routes else min(-tol, rcost[worst])
+                        dear = max(best_rc, limit)
     if relaxed:
         complete = False
     # the routes, in the order of their cost

@@ -89,6 +89,109 @@ def test_labelling_with_full_ng_sets_finds_the_cheapest_elementary_route():
                 assert least <= brute + 1e-9
 
 
+def cheapest_elementary_route(pr, carc: np.ndarray, start: float, battery: int,
+                               cuts: list[tuple[int, int, int]], pen: np.ndarray) -> float:
+    """The least reduced cost of an elementary route within the battery, by dynamic
+    programming over (tasks visited, last task, time), a subset-row cut paying its penalty
+    once per two visits to its tasks."""
+    n = carc.shape[0] - 1
+    reach = np.full((1 << n, n + 1, battery + 1), math.inf)  # cost to be at `last` at t
+    reach[0, 0, 0] = start
+    best = math.inf
+    for seen in range(1 << n):
+        for last in range(n + 1):
+            row = reach[seen, last]
+            if not np.isfinite(row).any():
+                continue
+            if seen:
+                home = int(pr.tarc[last, 0])
+                paid = sum(p * (sum(seen >> (t - 1) & 1 for t in cut) // 2)
+                           for cut, p in zip(cuts, pen, strict=True))
+                if pr.exists[last, 0] and home <= battery:
+                    best = min(best, row[: battery + 1 - home].min() + carc[last, 0] + paid)
+            for j in range(1, n + 1):
+                step = int(pr.tarc[last, j])
+                if seen >> (j - 1) & 1 or not pr.exists[last, j] or step > battery:
+                    continue
+                into = reach[seen | 1 << (j - 1), j]
+                np.minimum(into[step:], row[: battery + 1 - step] + carc[last, j],
+                           out=into[step:])
+    return best
+
+
+def cheapest_ng_route(pr, carc: np.ndarray, start: float, battery: int,
+                      cuts: list[tuple[int, int, int]], pen: np.ndarray) -> float:
+    """The least reduced cost of an ng-route within the battery by dynamic programming over
+    every state a label can be in (task, memory, parity of the visits to each cut, time) with
+    no dominance at all: the reference for the labelling's dominance rules."""
+    ng = [set(int(x) for x in row if x >= 0) for row in pr.ng]
+    at: dict[tuple[int, frozenset[int], tuple[int, ...]], dict[int, float]] = {
+        (0, frozenset(), (0,) * len(cuts)): {0: start}}
+    best = math.inf
+    for t in range(battery + 1):  # every arc takes a step or more: states in order of time
+        for (i, memory, parity), costs in list(at.items()):
+            if t not in costs:
+                continue
+            cost = costs[t]
+            if i and pr.exists[i, 0] and t + int(pr.tarc[i, 0]) <= battery:
+                best = min(best, cost + carc[i, 0])
+            for j in range(1, carc.shape[0]):
+                step = int(pr.tarc[i, j])
+                if j in memory or not pr.exists[i, j] or t + step > battery:
+                    continue
+                visits = list(zip(cuts, pen, parity, strict=True))
+                paid = cost + carc[i, j] + sum(p for cut, p, odd in visits if j in cut and odd)
+                flip = tuple(odd ^ (j in cut) for cut, _, odd in visits)
+                key = (j, frozenset((memory & ng[j]) | {j}), flip)
+                slot = at.setdefault(key, {})
+                slot[t + step] = min(slot.get(t + step, math.inf), paid)
+    return best
+
+
+def priced(pr, rng: np.random.Generator, n_cuts: int, most: float
+           ) -> tuple[np.ndarray, list[tuple[int, int, int]], np.ndarray, float]:
+    """One exact labelling at random duals with ``n_cuts`` random subset-row cuts of
+    penalties up to ``most``: (arc costs, cuts, penalties, least reduced cost)."""
+    n = pr.n1 - 1
+    carc = pr.arc_costs(rng.uniform(0, 30, n))
+    cuts = [tuple(int(x) for x in rng.choice(np.arange(1, n + 1), 3, replace=False))
+            for _ in range(n_cuts)]
+    pen = rng.uniform(0, most, n_cuts)
+    pr.set_cuts(cuts, -pen)
+    allowed = pr.exists.copy()
+    comp = pr.completion(carc, allowed)
+    _, _, least, complete = pr.price(carc, allowed, comp, pr.fixed_cost, relaxed=False,
+                                     tol=-1e9)
+    assert complete
+    return carc, cuts, pen, least
+
+
+def test_labelling_with_memories_wider_than_its_list_keys_is_exact():
+    """Eleven tasks with ng-sets of all eleven (memories wider than the 8 bits that key the
+    label lists), with and without subset-row cuts: the least reduced cost is that of
+    enumeration over elementary routes."""
+    inst = generate_instance(size=(8, 8), tasks=11, robots=11, battery=36, seed=3)
+    rng = np.random.default_rng(1)
+    for trial in range(6):
+        pr = tree_of(inst, ng=11).pricer
+        carc, cuts, pen, least = priced(pr, rng, 6 if trial % 2 else 0, 20.0)
+        assert least == pytest.approx(
+            cheapest_elementary_route(pr, carc, inst.fixed_cost, inst.battery, cuts, pen))
+
+
+def test_the_labelling_s_dominance_keeps_the_cheapest_ng_route_with_cuts():
+    """Small ng-sets and subset-row cuts: the least reduced cost is that of a search over
+    every state with no dominance at all (so each dominance rule, memory and cut parity
+    both ways, is tested where it bites)."""
+    inst = generate_instance(size=(8, 8), tasks=8, robots=8, battery=30, seed=5)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        pr = tree_of(inst, ng=3).pricer
+        carc, cuts, pen, least = priced(pr, rng, 5, 40.0)
+        assert least == pytest.approx(
+            cheapest_ng_route(pr, carc, inst.fixed_cost, inst.battery, cuts, pen))
+
+
 def test_a_labelling_past_its_work_budget_stops_and_says_it_is_not_complete():
     """The work budget (extensions, dominance comparisons, joins) is what keeps an exact
     pricing within a deadline: cut short, it claims no exact least reduced cost."""
