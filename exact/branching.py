@@ -33,6 +33,7 @@ BIG = 1 << 30  # an edge flow bound that does not bind
 HEURISTIC_LABELS = 200_000  # labels of a heuristic pricing at most (the deadline may cut it)
 SPARSE = 20  # the heuristic pricing's arcs out of each task: its cheapest at the duals
 MAX_LABELS = 3_000_000  # per exact pricing
+EXACT_ROUTES = 200  # columns an exact pricing returns at most
 LAST_SHARE = 0.85  # of the time left: an exact pricing's next try after its budget cut it
 MAX_RETRIES = 3  # such tries per node
 WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see work_budget)
@@ -41,7 +42,9 @@ WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see 
 # of 252), and at 100 tasks 8 cuts slowed the root so much that bound_only proved 910, not 950
 MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 0, 8, 2, 0
 SEPARATE_MAX_TASKS = 150  # triplet enumeration
-STRONG = 8  # edges whose children are looked at before branching
+STRONG = 8  # edges whose children are looked at before branching, at most
+RELIABLE = 2  # probes of an edge after which its pseudo-costs score it
+LOOKAHEAD = 4  # probes in a row that find no better edge end the look ahead
 
 
 @dataclass(order=True)
@@ -96,6 +99,9 @@ class RoutingTree:
         if float(fixed_cost).is_integer() and float(distance_cost).is_integer():
             self.grain = float(math.gcd(int(fixed_cost), int(distance_cost)))
         self.master.add([(j,) for j in range(1, n_tasks + 1)])
+        # reliability branching: per edge, the sum and count of its probes' LP rises per
+        # unit of fractionality, down then up
+        self.pseudo: dict[Edge, list[Any]] = {}
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
                                       "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
                                       "exact_labels": 0, "exact_work": 0, "exact_s": 0.0}
@@ -209,7 +215,7 @@ class RoutingTree:
                 routes, _, least, complete = pr.price(
                     carc, allowed, comp, start, relaxed=False,
                     max_labels=self.label_budget(deadline, share, exact=True),
-                    max_work=self.work_budget(deadline, share, exact=True))
+                    max_work=self.work_budget(deadline, share, exact=True), max_routes=EXACT_ROUTES)
                 self.stats["labels"] += pr.labels
                 self.stats["work"] += pr.work
                 self.stats["exact_labels"] += pr.labels
@@ -395,26 +401,56 @@ class RoutingTree:
 
     def choose_edge(self, rows: NodeRows, frac: dict[Edge, float], value: float,
                     deadline: Deadline) -> Edge:
-        """The edge to branch on: of the STRONG most fractional, the one whose two children's
-        LPs over the present columns rise most (the product of the rises, Achterberg's
-        rule), each child at most to the incumbent; the most fractional without time."""
+        """The edge to branch on, by reliability branching (Achterberg, Koch and Martin
+        2005): each edge's two children are scored by the product of their LP rises
+        (each at most to the incumbent); an edge probed RELIABLE times is scored by its
+        pseudo-costs (its mean rise per unit of fractionality, down and up, from its probes),
+        the others by probing their children's LPs over the present columns, best estimate
+        first, at most STRONG probes and LOOKAHEAD in a row that find nothing better. The
+        most fractional without time."""
         ranked = sorted(frac, key=lambda k: (-min(frac[k] % 1, 1 - frac[k] % 1), k))
         left = deadline.left()
         if STRONG <= 1 or len(ranked) == 1 or left < 1.0:
             return ranked[0]
         t0 = now()
-        best, best_score = ranked[0], -math.inf
-        for e in ranked[:STRONG]:
-            if deadline.passed():
-                break
-            v = frac[e]
-            kids = [_with_edge(rows, e, -math.inf, math.floor(v)),
-                    _with_edge(rows, e, math.ceil(v), math.inf)]
-            zs = self.master.probe(rows, kids, min(1.0, 0.02 * left))
-            rise = [max(min(z, self.ub) - value, 1e-6) for z in zs]
-            if rise[0] * rise[1] > best_score:
-                best, best_score = e, rise[0] * rise[1]
+        known = [pc for pc in self.pseudo.values() if pc[1] and pc[3]]
+        mean_down = sum(pc[0] / pc[1] for pc in known) / len(known) if known else 1.0
+        mean_up = sum(pc[2] / pc[3] for pc in known) / len(known) if known else 1.0
+
+        def estimate(e: Edge) -> float:
+            f = frac[e] % 1
+            pc = self.pseudo.get(e)
+            down = pc[0] / pc[1] if pc and pc[1] else mean_down
+            up = pc[2] / pc[3] if pc and pc[3] else mean_up
+            return max(down * f, 1e-6) * max(up * (1 - f), 1e-6)
+
+        order = sorted(ranked, key=lambda k: -estimate(k))  # stable: ties most fractional
+        best, best_score = order[0], -math.inf
+        probes = since = 0
+        for e in order:
+            pc = self.pseudo.get(e)
+            if (pc is not None and min(pc[1], pc[3]) >= RELIABLE) or probes >= STRONG \
+                    or since >= LOOKAHEAD or deadline.passed():
+                score = estimate(e)
+            else:
+                v = frac[e]
+                kids = [_with_edge(rows, e, -math.inf, math.floor(v)),
+                        _with_edge(rows, e, math.ceil(v), math.inf)]
+                zs = self.master.probe(rows, kids, min(1.0, 0.02 * left))
+                probes += 1
+                rise = [max(min(z, self.ub) - value, 1e-6) for z in zs]
+                score = rise[0] * rise[1]
+                rec = self.pseudo.setdefault(e, [0.0, 0, 0.0, 0])
+                for side, r, unit in ((0, rise[0], v % 1), (2, rise[1], 1 - v % 1)):
+                    if math.isfinite(r) and unit > 1e-9:
+                        rec[side] += r / unit
+                        rec[side + 1] += 1
+            if score > best_score:
+                best, best_score, since = e, score, 0
+            else:
+                since += 1
         self.stats["strong_s"] = self.stats.get("strong_s", 0.0) + now() - t0
+        self.stats["probes"] = self.stats.get("probes", 0) + probes
         return best
 
     def cg_dive(self, rows: NodeRows, leaf: OnLeaf, deadline: Deadline) -> None:

@@ -278,6 +278,31 @@ def test_strong_branching_probes_leave_the_master_as_they_found_it():
         assert priced.converged and priced.value <= value + 1e-6
 
 
+def test_reliability_branching_probes_an_edge_until_its_pseudo_costs_are_reliable():
+    """Each probe records the children's LP rises per unit of fractionality; an edge probed
+    RELIABLE times is then scored by them without a probe, and every pick is one of the
+    fractional edges."""
+    from mrta.clock import Deadline
+    from mrta.exact import branching
+
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=11, robots=11,
+                             battery=40, seed=1)
+    tree = tree_of(inst)
+    rows = NodeRows((tree.robots_lower, tree.robots))
+    res = tree.solve_node(Node(-math.inf, 0, rows), None)
+    assert res.converged and res.x is not None
+    flows = tree.master.flows(res.x)
+    frac = {e: v for e, v in flows.items() if abs(v - round(v)) > 1e-6}
+    assert len(frac) > 1
+    picks = []
+    for _ in range(branching.RELIABLE + 2):
+        picks.append(tree.choose_edge(rows, frac, res.value, Deadline.within(60.0)))
+    assert set(picks) <= set(frac)
+    counts = [min(pc[1], pc[3]) for pc in tree.pseudo.values()]
+    assert counts and max(counts) == branching.RELIABLE  # probed until reliable, not after
+    assert tree.stats["probes"] < (branching.RELIABLE + 2) * min(branching.STRONG, len(frac))
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_every_column_generation_bound_is_below_the_routing_optimum(seed, monkeypatch):
     """Each iteration's Lagrangian/Farley bound, and the converged LP, never exceed the
