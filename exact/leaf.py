@@ -70,7 +70,8 @@ def settle_partition(inst: Instance, routes: Sequence[Sequence[int]], value: flo
         return Settled(planned, False, lower[-1])
     if found is not None:
         return found
-    return _by_milp(inst, routes, value, planned, cutoff, deadline, stats, threads, log)
+    # the search gave up: what its finished rounds proved stays the partition's floor
+    return _by_milp(inst, routes, max(lower), planned, cutoff, deadline, stats, threads, log)
 
 
 def _by_search(inst: Instance, routes: Sequence[Sequence[int]], planned: Solution | None,

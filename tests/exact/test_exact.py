@@ -11,6 +11,7 @@ from conftest import DATA, INSTANCES
 
 import mrta
 from mrta import exact
+from mrta.clock import Deadline
 from mrta.exact.subset_master import Master
 from mrta.paths.routing_bound import routing_optimum
 from mrta.solution import Status
@@ -280,3 +281,27 @@ def test_a_time_limit_inside_the_routing_relaxation_still_gives_a_plan(paper, mo
     sol = exact.solve(paper, time_limit=1.0)
     assert sol.status == Status.FEASIBLE and mrta.validate(paper, sol).feasible
     assert "routing relaxation" in sol.stats["message"] and sol.bound <= sol.objective
+
+
+def test_a_partition_whose_search_gives_up_keeps_what_its_rounds_proved(monkeypatch):
+    """Conflict-based search proves a floor round by round; where it then gives up (and the
+    restricted MILP is too large to try), the partition's bound is that floor, not its
+    routing value."""
+    from mrta.exact import leaf
+    from mrta.exact.cbs import GiveUp
+
+    inst = generate_instance(size=(8, 8), tasks=4, robots=2, battery=60, seed=1)
+
+    def rounds(inst, routes, cutoff, deadline, proven):
+        proven(105.0)
+        proven(110.0)
+        raise GiveUp("too many task orders within the slack")
+
+    monkeypatch.setattr(leaf, "planned_solution", lambda *a, **k: None)
+    monkeypatch.setattr(leaf, "settle", rounds)
+    monkeypatch.setattr(leaf, "MAX_SUBPROBLEM_COLUMNS", 0)
+    stats: dict = {}
+    got = leaf.settle_partition(inst, [[1, 2], [3, 4]], 100.0, 200.0, Deadline.within(30.0),
+                                stats)
+    assert not got.exact and got.lower == 110.0
+    assert stats["cbs_gave_up"] == 1 and stats["milp_skipped"] == 1
