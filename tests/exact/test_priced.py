@@ -8,6 +8,7 @@ import csv
 import itertools
 import math
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from mrta.exact.branching import Node, RoutingTree
 from mrta.exact.cbs import settle
 from mrta.exact.driver import solve_with
 from mrta.exact.partition import Leaf
-from mrta.exact.route_master import NodeRows, route_edges
+from mrta.exact.route_master import Edge, NodeRows, route_edges
 from mrta.grid import UNREACHABLE
 from mrta.paths.routing_bound import routing_optimum
 from mrta.solution import Status
@@ -255,16 +256,22 @@ def test_arc_elimination_keeps_the_optimum_and_removes_edges():
     assert bound == pytest.approx(optimum)
 
 
-def test_strong_branching_probes_leave_the_master_as_they_found_it():
-    """The look-ahead's child values are at or above the children's LP values after
-    pricing, and the parent's LP is the same after the probes."""
+def fractional_root() -> tuple[RoutingTree, NodeRows, Any, dict[Edge, float]]:
+    """A small instance's root node solved, with fractional edge flows: (tree, its rows, the
+    node's result, every edge's flow)."""
     inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=11, robots=11,
                              battery=40, seed=1)
     tree = tree_of(inst)
     rows = NodeRows((tree.robots_lower, tree.robots))
     res = tree.solve_node(Node(-math.inf, 0, rows), None)
     assert res.converged and res.x is not None
-    flows = tree.master.flows(res.x)
+    return tree, rows, res, tree.master.flows(res.x)
+
+
+def test_strong_branching_probes_leave_the_master_as_they_found_it():
+    """The look-ahead's child values are at or above the children's LP values after
+    pricing, and the parent's LP is the same after the probes."""
+    tree, rows, res, flows = fractional_root()
     frac = [e for e, v in flows.items() if abs(v - round(v)) > 1e-6]
     assert frac
     e = frac[0]
@@ -285,13 +292,7 @@ def test_reliability_branching_probes_an_edge_until_its_pseudo_costs_are_reliabl
     from mrta.clock import Deadline
     from mrta.exact import branching
 
-    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=11, robots=11,
-                             battery=40, seed=1)
-    tree = tree_of(inst)
-    rows = NodeRows((tree.robots_lower, tree.robots))
-    res = tree.solve_node(Node(-math.inf, 0, rows), None)
-    assert res.converged and res.x is not None
-    flows = tree.master.flows(res.x)
+    tree, rows, res, flows = fractional_root()
     frac = {e: v for e, v in flows.items() if abs(v - round(v)) > 1e-6}
     assert len(frac) > 1
     picks = []
