@@ -136,6 +136,25 @@ def _grow(a: np.ndarray, size: int) -> np.ndarray:
 
 
 @njit(cache=True)
+def _penalty(bits: int, cut_pen: np.ndarray) -> float:
+    """The summed penalties of the subset-row cuts whose bits are set in ``bits``."""
+    total = 0.0
+    for q in range(cut_pen.shape[0]):
+        if (bits >> q) & 1:
+            total += cut_pen[q]
+    return total
+
+
+@njit(cache=True)
+def _useless_from(best_rc: float, nroutes: int, max_routes: int, rcost: np.ndarray,
+                  worst: int, tol: float) -> float:
+    """The reduced cost from which a route is of no use: it neither lowers the least found
+    nor is negative and among the ``max_routes`` cheapest kept."""
+    limit = -tol if nroutes < max_routes else min(-tol, rcost[worst])
+    return max(best_rc, limit)
+
+
+@njit(cache=True)
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
           relaxed: bool, max_labels: int, max_work: int, max_routes: int, tol: float,
@@ -248,11 +267,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             nb = cb
             if n_cuts:
                 hit = cut_of[j]
-                fire = hit & cb
-                if fire:
-                    for q in range(n_cuts):
-                        if (fire >> q) & 1:
-                            nc += cut_pen[q]
+                nc += _penalty(hit & cb, cut_pen)
                 nb = cb ^ hit
             if use_comp:
                 if nc + comp[j, battery - nt] >= -tol:
@@ -286,13 +301,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                     work += 1
                     if (ltime[k] <= nt and lcost[k] <= nc + 1e-12
                             and (relaxed or (lmask[k] & ~nm) == 0)):
-                        extra = 0.0
-                        if n_cuts and not relaxed:
-                            odd = lcut[k] & ~nb
-                            if odd:
-                                for q in range(n_cuts):
-                                    if (odd >> q) & 1:
-                                        extra += cut_pen[q]
+                        extra = _penalty(lcut[k] & ~nb, cut_pen) if n_cuts and not relaxed \
+                            else 0.0
                         if lcost[k] + extra <= nc + 1e-12:
                             dominated = True
                             break
@@ -315,13 +325,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                     after = lnext[k]
                     if (nt <= ltime[k] and nc <= lcost[k]
                             and (relaxed or (nm & ~lmask[k]) == 0)):
-                        extra = 0.0
-                        if n_cuts and not relaxed:
-                            odd = nb & ~lcut[k]
-                            if odd:
-                                for q in range(n_cuts):
-                                    if (odd >> q) & 1:
-                                        extra += cut_pen[q]
+                        extra = _penalty(nb & ~lcut[k], cut_pen) if n_cuts and not relaxed \
+                            else 0.0
                         if nc + extra <= lcost[k]:
                             alive[k] = False
                             if prev < 0:
@@ -380,10 +385,8 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             alive_at[j] = here[np.argsort(lcost[here])]
             if here.shape[0]:
                 cheapest[j] = lcost[alive_at[j][0]]
-        # a join is of use if it lowers the least reduced cost or is negative and among the
-        # max_routes cheapest: ``dear`` is the reduced cost from which it is of none
-        limit = -tol if nroutes < max_routes else min(-tol, rcost[worst])
-        dear = max(best_rc, limit)
+        # ``dear``: the reduced cost from which a join is of no use
+        dear = _useless_from(best_rc, nroutes, max_routes, rcost, worst, tol)
         for i in range(1, n1):
             if work > max_work:
                 complete = False
@@ -417,9 +420,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                         if n_cuts:
                             both = lcut[a] & lcut[b]
                             if both:
-                                for q in range(n_cuts):
-                                    if (both >> q) & 1:
-                                        rc += cut_pen[q]
+                                rc += _penalty(both, cut_pen)
                                 if rc >= dear:
                                     continue
                         clash = False
@@ -443,8 +444,7 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
                             elif rc < rcost[worst]:
                                 rcost[worst], rlab[worst], rlab2[worst] = rc, a, b
                                 worst = int(np.argmax(rcost))
-                        limit = -tol if nroutes < max_routes else min(-tol, rcost[worst])
-                        dear = max(best_rc, limit)
+                        dear = _useless_from(best_rc, nroutes, max_routes, rcost, worst, tol)
     if relaxed:
         complete = False
     # the routes, in the order of their cost
