@@ -47,6 +47,28 @@ RELIABLE = 2  # probes of an edge after which its pseudo-costs score it
 LOOKAHEAD = 4  # probes in a row that find no better edge end the look ahead
 
 
+@dataclass
+class PseudoCost:
+    """One edge's probes (reliability branching): the sums and counts of its children's LP
+    rises per unit of fractionality, down (flow <= floor) and up (>= ceil)."""
+
+    down: float = 0.0
+    downs: int = 0
+    up: float = 0.0
+    ups: int = 0
+
+    def record(self, down: float, up: float, f: float) -> None:
+        if math.isfinite(down) and f > 1e-9:
+            self.down, self.downs = self.down + down / f, self.downs + 1
+        if math.isfinite(up) and 1 - f > 1e-9:
+            self.up, self.ups = self.up + up / (1 - f), self.ups + 1
+
+    @property
+    def probes(self) -> int:
+        """Probes counted on both sides."""
+        return min(self.downs, self.ups)
+
+
 @dataclass(order=True)
 class Node:
     bound: float
@@ -99,9 +121,7 @@ class RoutingTree:
         if float(fixed_cost).is_integer() and float(distance_cost).is_integer():
             self.grain = float(math.gcd(int(fixed_cost), int(distance_cost)))
         self.master.add([(j,) for j in range(1, n_tasks + 1)])
-        # reliability branching: per edge, the sum and count of its probes' LP rises per
-        # unit of fractionality, down then up
-        self.pseudo: dict[Edge, list[Any]] = {}
+        self.pseudo: dict[Edge, PseudoCost] = {}  # reliability branching's, per edge probed
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
                                       "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
                                       "exact_labels": 0, "exact_work": 0, "exact_s": 0.0}
@@ -413,15 +433,15 @@ class RoutingTree:
         if STRONG <= 1 or len(ranked) == 1 or left < 1.0:
             return ranked[0]
         t0 = now()
-        known = [pc for pc in self.pseudo.values() if pc[1] and pc[3]]
-        mean_down = sum(pc[0] / pc[1] for pc in known) / len(known) if known else 1.0
-        mean_up = sum(pc[2] / pc[3] for pc in known) / len(known) if known else 1.0
+        known = [pc for pc in self.pseudo.values() if pc.probes]
+        mean_down = sum(pc.down / pc.downs for pc in known) / len(known) if known else 1.0
+        mean_up = sum(pc.up / pc.ups for pc in known) / len(known) if known else 1.0
 
         def estimate(e: Edge) -> float:
             f = frac[e] % 1
             pc = self.pseudo.get(e)
-            down = pc[0] / pc[1] if pc and pc[1] else mean_down
-            up = pc[2] / pc[3] if pc and pc[3] else mean_up
+            down = pc.down / pc.downs if pc and pc.downs else mean_down
+            up = pc.up / pc.ups if pc and pc.ups else mean_up
             return max(down * f, 1e-6) * max(up * (1 - f), 1e-6)
 
         order = sorted(ranked, key=lambda k: -estimate(k))  # stable: ties most fractional
@@ -429,7 +449,7 @@ class RoutingTree:
         probes = since = 0
         for e in order:
             pc = self.pseudo.get(e)
-            if (pc is not None and min(pc[1], pc[3]) >= RELIABLE) or probes >= STRONG \
+            if (pc is not None and pc.probes >= RELIABLE) or probes >= STRONG \
                     or since >= LOOKAHEAD or deadline.passed():
                 score = estimate(e)
             else:
@@ -440,11 +460,7 @@ class RoutingTree:
                 probes += 1
                 rise = [max(min(z, self.ub) - value, 1e-6) for z in zs]
                 score = rise[0] * rise[1]
-                rec = self.pseudo.setdefault(e, [0.0, 0, 0.0, 0])
-                for side, r, unit in ((0, rise[0], v % 1), (2, rise[1], 1 - v % 1)):
-                    if math.isfinite(r) and unit > 1e-9:
-                        rec[side] += r / unit
-                        rec[side + 1] += 1
+                self.pseudo.setdefault(e, PseudoCost()).record(rise[0], rise[1], v % 1)
             if score > best_score:
                 best, best_score, since = e, score, 0
             else:

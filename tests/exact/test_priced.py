@@ -299,7 +299,7 @@ def test_reliability_branching_probes_an_edge_until_its_pseudo_costs_are_reliabl
     for _ in range(branching.RELIABLE + 2):
         picks.append(tree.choose_edge(rows, frac, res.value, Deadline.within(60.0)))
     assert set(picks) <= set(frac)
-    counts = [min(pc[1], pc[3]) for pc in tree.pseudo.values()]
+    counts = [pc.probes for pc in tree.pseudo.values()]
     assert counts and max(counts) == branching.RELIABLE  # probed until reliable, not after
     assert tree.stats["probes"] < (branching.RELIABLE + 2) * min(branching.STRONG, len(frac))
 
