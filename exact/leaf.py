@@ -67,7 +67,7 @@ def settle_partition(inst: Instance, routes: Sequence[Sequence[int]], value: flo
         found = _by_search(inst, routes, planned, cutoff, deadline, stats, lower)
     except OutOfTime:
         stats["cbs_out_of_time"] = stats.get("cbs_out_of_time", 0) + 1
-        return Settled(planned, False, lower[-1])
+        return Settled(planned, False, max(lower))
     if found is not None:
         return found
     # the search gave up: what its finished rounds proved stays the partition's floor
