@@ -120,11 +120,11 @@ def improve(d: np.ndarray, neighbours: np.ndarray, order: np.ndarray, route: np.
     routing feasible; steps into its last ``reserve`` cost ``soft_weight`` each: the reserve
     kept for waits); returns the moves taken."""
     n_slots, n1 = route.shape[0], d.shape[0]
-    pre = np.zeros(route.shape, dtype=np.int64)
-    moves = np.zeros(n_slots, dtype=np.int64)
-    where = np.full(n1, -1, dtype=np.int64)
-    pos = np.full(n1, -1, dtype=np.int64)
-    seen = np.zeros(n1, dtype=np.int64)  # when each task's neighbourhood was last tried
+    pre: np.ndarray = np.zeros(route.shape, dtype=np.int64)
+    moves: np.ndarray = np.zeros(n_slots, dtype=np.int64)
+    where: np.ndarray = np.full(n1, -1, dtype=np.int64)
+    pos: np.ndarray = np.full(n1, -1, dtype=np.int64)
+    seen: np.ndarray = np.zeros(n1, dtype=np.int64)  # when each task's neighbourhood was last tried
     for r in range(n_slots):
         _rebuild(route, length, pre, moves, where, pos, d, stamp, stamp[r], r)
     vacated = 0  # when a route last became empty (a new unused robot)
