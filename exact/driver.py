@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mrta.clock import FORBID_INCUMBENT_RETRY, INCUMBENT_SHARE, Budget, Deadline
+from mrta.clock import FORBID_INCUMBENT_RETRY, INCUMBENT_SHARE, LEAF_SHARE, Budget, Deadline
 from mrta.exact.branching import RoutingTree
 from mrta.exact.leaf import settle_partition
 from mrta.exact.partition import Leaf, RoutingSearch
@@ -90,9 +90,10 @@ class _Run:
         self.threads, self.log, self.bound_only = threads, log, bound_only
         self.best: Solution | None = None
         self.best_cost = math.inf
-        self.open_bound = math.inf  # the least bound of partitions left unsettled
         self.book = PathBook(inst)
         self.seen: dict[frozenset[frozenset[int]], float] = {}
+        # partitions whose collision search ran out of its share of time: each with its floor
+        self.unsettled: dict[frozenset[frozenset[int]], tuple[Leaf, float]] = {}
         self.stats: dict[str, Any] = {"partitions": 0, "planner_exact": 0, "cbs_calls": 0,
                                       "milp_calls": 0}
         self.search: RoutingSearch | None = None
@@ -111,6 +112,11 @@ class _Run:
         if self.search is not None:
             self.search.improve(self.target())
 
+    @property
+    def open_bound(self) -> float:
+        """The least floor of the partitions left unsettled (no plan of theirs costs less)."""
+        return min((lower for _, lower in self.unsettled.values()), default=math.inf)
+
     def target(self) -> float:
         """What the routing master need not search at or above: the incumbent, and with
         ``bound_only`` the least unsettled partition (no bound rises above it)."""
@@ -118,19 +124,40 @@ class _Run:
 
     def leaf(self, lf: Leaf) -> float:
         """The one leaf (:func:`exact.leaf.settle_partition`) for the routing master: what the
-        partition costs, or its proven lower bound when left unsettled."""
+        partition costs, or its proven lower bound when left unsettled. One partition's search
+        gets at most :data:`LEAF_SHARE` of the time left, so that one hard partition does not
+        starve the tree; :meth:`retry` takes the unsettled ones up again at the end."""
         key = frozenset(frozenset(r) for r in lf.routes)
         if key in self.seen:
             return self.seen[key]
         self.stats["partitions"] += 1
-        got = settle_partition(self.inst, lf.routes, lf.value, self.best_cost, self.deadline,
+        share = self.deadline if self.deadline.at is None else Deadline.within(
+            LEAF_SHARE * self.deadline.left())
+        return self.settle(key, lf, share)
+
+    def settle(self, key: frozenset[frozenset[int]], lf: Leaf, deadline: Deadline) -> float:
+        got = settle_partition(self.inst, lf.routes, lf.value, self.best_cost, deadline,
                                self.stats, book=self.book, search=not self.bound_only,
                                threads=self.threads, log=self.log)
-        if not got.exact:  # the partition may still hide a plan down to ``lower``
-            self.open_bound = min(self.open_bound, got.lower)
+        if got.exact:
+            self.unsettled.pop(key, None)
+        else:  # the partition may still hide a plan down to ``lower``
+            self.unsettled[key] = (lf, got.lower)
         self.offer(got.plan)
         self.seen[key] = got.lower
         return got.lower
+
+    def retry(self) -> None:
+        """Each partition left unsettled once more, least floor first, with all the time left,
+        while its floor is below the incumbent (a floor at it cannot lower the bound)."""
+        if self.bound_only:
+            return
+        for key, (lf, lower) in sorted(self.unsettled.items(), key=lambda kv: kv[1][1]):
+            if self.deadline.passed():
+                return
+            if not at_most(self.best_cost, lower):
+                self.stats["leaf_retries"] = self.stats.get("leaf_retries", 0) + 1
+                self.settle(key, lf, self.deadline)
 
     def master(self, strategy: str) -> RoutingSearch:
         inst = self.inst
@@ -173,6 +200,7 @@ class _Run:
             self.incumbent()
         search = self.search = self.master(strategy)
         bound, finished, message = search.run(self.leaf, self.deadline)
+        self.retry()
         stats.update(search.stats)
         stats["routing_master"] = strategy
         stats[f"{strategy.replace('-', '_')}_finished"] = finished

@@ -29,6 +29,11 @@ INCUMBENT_SHARE = 0.15  # exact beyond the subset master: hga's incumbent gets a
 # at 0.5 the 5 s runs of benchmarks/limits.py on warehouse-10-20-10-2-1 at 200 and 400 tasks
 # still ended without one, where hga alone at 5 s finds one)
 FORBID_INCUMBENT_RETRY = 0.9
+# exact: one partition's collision search gets at most this share of the time left; one that did
+# not settle keeps its floor and is taken up again once the routing master has ended (at 1.0, the
+# first integral partition of random-32-32-20 at 100 tasks, 8 robots, took all of 600 s and the
+# tree made 2 nodes)
+LEAF_SHARE = 0.5
 
 
 class OutOfTime(Exception):

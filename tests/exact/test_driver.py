@@ -277,3 +277,49 @@ def test_the_low_level_finds_the_cheapest_constrained_path(seed):
                 assert u >= len(path) or path[u] != c
             for u, a, b in cons.no_move:
                 assert u + 1 >= len(path) or (path[u], path[u + 1]) != (a, b)
+
+
+def test_a_partition_gets_a_share_of_the_time_left_and_is_retried_at_the_end(monkeypatch):
+    """One partition's collision search gets half the time left, not the whole run (at 100
+    tasks one partition took all of 600 s and the tree made 2 nodes); one left unsettled
+    keeps its floor as the run's open bound, is not searched again when the master hands it
+    over again, and is retried with all the time left once the master has ended."""
+    import mrta.exact.driver as driver
+    from mrta.clock import Budget
+    from mrta.exact.leaf import Settled
+    from mrta.exact.partition import Leaf
+
+    inst = mrta.read_instance(INSTANCES / "paper" / "li2017-open.toml")
+    calls: list[float] = []
+
+    def settle(inst, routes, value, incumbent, deadline, stats, **kwargs):
+        calls.append(deadline.left())
+        return Settled(None, len(calls) > 1, value + 2.0 * len(calls))
+
+    monkeypatch.setattr(driver, "settle_partition", settle)
+    run = driver._Run(inst, Budget.starting_now(100.0), None, None, False, False)
+    run.best_cost = 300.0
+    leaf = Leaf([[1, 2], [3]], 200.0)
+    assert run.leaf(leaf) == 202.0 and run.open_bound == 202.0
+    assert run.leaf(Leaf([[3], [2, 1]], 200.0)) == 202.0 and len(calls) == 1  # the same one
+    assert 45.0 < calls[0] <= 50.0
+    run.retry()
+    assert len(calls) == 2 and calls[1] > 95.0
+    assert run.open_bound == float("inf") and run.stats["leaf_retries"] == 1
+    assert run.leaf(leaf) == 204.0  # settled at its new value, as the retry found
+
+
+def test_a_partition_whose_floor_reaches_the_incumbent_is_not_retried(monkeypatch):
+    import mrta.exact.driver as driver
+    from mrta.clock import Budget
+    from mrta.exact.leaf import Settled
+    from mrta.exact.partition import Leaf
+
+    inst = mrta.read_instance(INSTANCES / "paper" / "li2017-open.toml")
+    monkeypatch.setattr(driver, "settle_partition",
+                        lambda *a, **k: Settled(None, False, 300.0))
+    run = driver._Run(inst, Budget.starting_now(100.0), None, None, False, False)
+    run.best_cost = 300.0
+    run.leaf(Leaf([[1, 2], [3]], 200.0))
+    run.retry()
+    assert "leaf_retries" not in run.stats
