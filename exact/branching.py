@@ -45,6 +45,19 @@ SEPARATE_MAX_TASKS = 150  # triplet enumeration
 STRONG = 8  # edges whose children are looked at before branching, at most
 RELIABLE = 2  # probes of an edge after which its pseudo-costs score it
 LOOKAHEAD = 4  # probes in a row that find no better edge end the look ahead
+# dual smoothing of the heuristic pricing (Neame; Pessoa, Sadykov, Uchoa, Vanderbeck 2018): it
+# prices at SMOOTHING x the last separation point + (1 - SMOOTHING) x the LP's duals, keeps the
+# routes whose reduced cost at the LP's duals is negative, and prices at the LP's duals when
+# none is (a mis-price); 0 turns it off. The exact pricing always prices at the LP's duals. Off:
+# bound_only on random-32-32-20 (120 s, robots = tasks) proved 952 / 950 / 954 with 0 / 0.5 /
+# 0.8 at 100 tasks (seed 1), 1046 / 1044 with 0 / 0.8 (seed 2), 1550 / 1548 / 1550 at 200 tasks
+# and 1542 with each at 400 (its root does not converge: no exact pricing ran in 120 s)
+SMOOTHING = 0.0
+# column-pool management: past POOL_LIMIT routes in the LP, those out of its support the longest
+# go (never a basic one) until POOL_KEEP are left; a pricing may bring one back. bound_only on
+# random-32-32-20 with 200 tasks (seed 1, 120 s): 1550 with it (11 nodes, LP 48.5 s), 1546
+# without (5 nodes, LP 64.9 s, 24,861 columns)
+POOL_LIMIT, POOL_KEEP = 12_000, 6_000
 
 
 @dataclass
@@ -153,18 +166,21 @@ class RoutingTree:
         return max(hi, 0)
 
     def dual_bound(self, z: float, least_rc: float, fleet: tuple[int, int], cap: int,
-                   mu: float) -> float:
+                   mu: float, farley: bool = True) -> float:
         """The best of three bounds from the LP's value z, its fleet row's dual ``mu`` and a
         lower bound rc* on every route's reduced cost (:doc:`docs/exact.md`, the bound at
         every iteration): the Lagrangian z + K min(0, rc*), Farley's z c_min / (c_min - rc*),
         and the least over fleet sizes k of the larger of the Lagrangian with exactly k
-        routes and k routes' fixed costs plus every task's cheapest way in."""
+        routes and k routes' fixed costs plus every task's cheapest way in. The first and
+        the last hold at any duals, with z = b'y (``farley`` False: only they, for duals
+        that are not the LP's)."""
         if not math.isfinite(least_rc):
             return -math.inf
         m = min(0.0, least_rc)
         lagrange = z + cap * m
-        farley = z * self.c_min / (self.c_min - m) if z > 0 and self.c_min > 0 else -math.inf
-        best = max(lagrange, farley)
+        scaled = (z * self.c_min / (self.c_min - m) if farley and z > 0 and self.c_min > 0
+                  else -math.inf)
+        best = max(lagrange, scaled)
         lo, hi = fleet
         if lo <= cap:
             # z less the fleet row's share (at the bound the dual says is active); routes
@@ -193,10 +209,14 @@ class RoutingTree:
             return NodeResult(math.inf, True, True)
         escalations = retries = 0
         share = 0.5  # of the time left that an exact pricing may take (its budgets)
+        center: np.ndarray | None = None  # the last separation point of the smoothing
         while True:  # column generation: one LP and one pricing a turn
             if deadline.passed():
                 return NodeResult(bound, False, False, timed_out=True)
             t0 = now()
+            if POOL_LIMIT and len(m.routes) > POOL_LIMIT:
+                self.stats["columns_deleted"] = (self.stats.get("columns_deleted", 0)
+                                                 + m.compact(POOL_KEEP))
             ok = m.solve(deadline.seconds())
             self.stats["lp_s"] += now() - t0
             if not ok:
@@ -209,6 +229,7 @@ class RoutingTree:
                 return NodeResult(bound, False, False)
             self.stats["cg_iterations"] += 1
             z, x, y = m.values()
+            m.support(x)
             if node.depth == 0:
                 self.stats["root_lp"] = z  # the restricted master's value, last seen
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
@@ -221,14 +242,25 @@ class RoutingTree:
             if self.closes(bound):
                 self.stats["pricing_s"] += now() - t0
                 return NodeResult(bound, True, False, z, x)
-            routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start,
-                                       relaxed=True,
-                                       max_labels=min(HEURISTIC_LABELS,
-                                                      self.label_budget(deadline)),
-                                       max_work=self.work_budget(deadline))
-            self.stats["labels"] += pr.labels
-            self.stats["work"] += pr.work
-            new = m.add(routes, forbidden)
+            new = 0
+            if SMOOTHING > 0 and not m.cuts:
+                center = y if center is None or center.shape != y.shape else center
+                routes, center, lagrange = self.smoothed(y, center, carc, start, rows, allowed,
+                                                         cap, deadline)
+                bound = max(bound, lagrange)
+                new = m.add(routes, forbidden)
+                if not new:  # a mis-price: the LP's duals next time, and now
+                    self.stats["misprices"] = self.stats.get("misprices", 0) + 1
+                    center = y
+            if not new:
+                routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start,
+                                           relaxed=True,
+                                           max_labels=min(HEURISTIC_LABELS,
+                                                          self.label_budget(deadline)),
+                                           max_work=self.work_budget(deadline))
+                self.stats["labels"] += pr.labels
+                self.stats["work"] += pr.work
+                new = m.add(routes, forbidden)
             if not new:  # the heuristic found nothing new: the exact labelling
                 self.stats["exact_pricings"] += 1
                 t1 = now()
@@ -268,6 +300,35 @@ class RoutingTree:
                     return NodeResult(bound, pruned, complete, z, x, eliminated=gone)
             else:
                 self.stats["pricing_s"] += now() - t0
+
+    def smoothed(self, y: np.ndarray, center: np.ndarray, carc: np.ndarray, start: float,
+                 rows: NodeRows, allowed: np.ndarray, cap: int, deadline: Deadline
+                 ) -> tuple[list[tuple[int, ...]], np.ndarray, float]:
+        """The heuristic pricing at the smoothed duals between ``center`` and the LP's ``y``
+        (whose arc costs and start are ``carc``, ``start``): (the routes it found whose
+        reduced cost at ``y`` is negative, the separation point, the Lagrangian bound there
+        where the node has no edge rows, else -inf)."""
+        m, pr = self.master, self.pricer
+        sep = SMOOTHING * center + (1.0 - SMOOTHING) * y
+        scarc = pr.arc_costs(sep[: self.n], m.edge_duals(sep) if m.edge_row else None)
+        sstart = self.fixed - float(sep[m.fleet_row])
+        comp = pr.completion(scarc, allowed, deadline.seconds())
+        lagrange = -math.inf
+        if not rows.edges:  # b'sep: the task rows and the fleet row only
+            mu = float(sep[m.fleet_row])
+            lo, hi = rows.fleet
+            z = float(sep[: self.n].sum()) + mu * (lo if mu > 0 else hi if mu < 0 else 0)
+            lagrange = self.dual_bound(z, pr.bound(scarc, allowed, comp, sstart), rows.fleet,
+                                       cap, mu, farley=False)
+        routes, _, _, _ = pr.price(scarc, self.sparse(scarc, allowed), comp, sstart,
+                                   relaxed=True,
+                                   max_labels=min(HEURISTIC_LABELS, self.label_budget(deadline)),
+                                   max_work=self.work_budget(deadline))
+        self.stats["labels"] += pr.labels
+        self.stats["work"] += pr.work
+        pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)  # back at y
+        keep = [r for r in routes if _reduced_cost(r, carc, start) < -TOL]
+        return keep, sep, lagrange
 
     def sparse(self, carc: np.ndarray, allowed: np.ndarray) -> np.ndarray:
         """The heuristic pricing's graph: of each task's arcs to other tasks, its SPARSE
@@ -607,3 +668,9 @@ def _routes_from(master: RouteMaster, x: np.ndarray,
         del prev
         routes.append(tuple(route))
     return routes
+
+
+def _reduced_cost(route: tuple[int, ...], carc: np.ndarray, start: float) -> float:
+    """A route's reduced cost at the duals of the arc costs ``carc`` (no cuts)."""
+    stops = np.array([0, *route, 0], dtype=np.int64)
+    return start + float(carc[stops[:-1], stops[1:]].sum())

@@ -97,6 +97,8 @@ class RouteMaster:
         self.cost: list[float] = []
         self.edges_of: list[dict[Edge, int]] = []
         self.keys: dict[tuple[int, ...], int] = {}
+        self.used = np.zeros(0, dtype=np.int64)  # the last turn each route was in the support
+        self.turn = 0  # support() calls so far
         self.with_edge: dict[Edge, list[tuple[int, int]]] = {}
         self.edge_row: dict[Edge, int] = {}
         self.n_rows = n + 1
@@ -159,7 +161,54 @@ class RouteMaster:
             for e, k in edges.items():
                 self.with_edge.setdefault(e, []).append((col, k))
             new += 1
+        if new:
+            self.used = np.concatenate([self.used, np.full(new, self.turn, dtype=np.int64)])
         return new
+
+    def support(self, x: np.ndarray) -> None:
+        """Stamp the routes that the LP's solution ``x`` uses with this turn."""
+        self.turn += 1
+        self.used[self.route_x(x) > 1e-9] = self.turn
+
+    def compact(self, keep: int) -> int:
+        """Delete routes from the LP, those out of the support the longest first, never a
+        basic one (the basis stays valid) nor one the LP has not seen yet, until ``keep`` are
+        left (or none of those is left); returns how many went.
+        A deleted route may come back from a pricing; the bounds never depend on the pool."""
+        import highspy
+
+        m = len(self.routes)
+        if m <= keep:
+            return 0
+        status = self.h.getBasis().col_status
+        basic = highspy.HighsBasisStatus.kBasic
+        # neither basic, nor in the last LP's support, nor added since (unseen by the LP)
+        free = np.array([k for k in range(m) if status[self.route_cols[k]] != basic
+                         and self.used[k] < self.turn], dtype=np.int64)
+        gone = free[np.argsort(self.used[free], kind="stable")[: m - keep]]
+        if not len(gone):
+            return 0
+        cols = np.sort(np.array([self.route_cols[k] for k in gone], dtype=np.int32))
+        self.h.deleteCols(len(cols), cols)
+
+        def moved(idx: list[int]) -> list[int]:  # HiGHS numbers the columns left in order
+            a = np.asarray(idx, dtype=np.int64)
+            return (a - np.searchsorted(cols, a)).tolist()
+
+        stay = np.setdiff1d(np.arange(m), gone)
+        self.routes = [self.routes[k] for k in stay]
+        self.cost = [self.cost[k] for k in stay]
+        self.edges_of = [self.edges_of[k] for k in stay]
+        self.route_cols = moved([self.route_cols[k] for k in stay])
+        self.used = self.used[stay]
+        self.art_cols = moved(self.art_cols)
+        self.keys = dict(zip(self.routes, self.route_cols, strict=True))
+        self.with_edge = {}
+        for col, edges in zip(self.route_cols, self.edges_of, strict=True):
+            for e, k in edges.items():
+                self.with_edge.setdefault(e, []).append((col, k))
+        self.n_cols -= len(cols)
+        return len(cols)
 
     def add_cut(self, tri: tuple[int, int, int]) -> None:
         """The subset-row cut on a task triplet: sum_r floor(visits of tri by r / 2) x_r <= 1

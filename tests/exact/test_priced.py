@@ -417,3 +417,68 @@ def test_subset_row_cuts_keep_the_routing_optimum(seed, monkeypatch):
 
     bound, finished, _ = tree.run(leaf, None)
     assert finished and bound == pytest.approx(routing_optimum(inst).cost)
+
+
+@pytest.mark.parametrize(("seed", "robots", "least"), [(1, 30, 0), (2, 30, 0), (1, 6, 4),
+                                                      (2, 6, 4)])
+def test_smoothed_pricing_converges_to_the_same_root_lp(monkeypatch, seed, robots, least):
+    """Dual smoothing changes where the heuristic pricing looks, not what column generation
+    converges to: the root's LP value and bound are those without it, and the Lagrangian
+    bounds at the separation points never pass them (also where the node's fleet is at
+    least ``least`` routes, more than the LP would use: the fleet row's dual is positive)."""
+    import mrta.exact.branching as branching
+
+    inst = generate_instance(size=(12, 12), blocked_ratio=0.1, tasks=30, robots=robots,
+                             battery=50, seed=seed)
+    got = {}
+    for alpha in (0.0, 0.5, 0.9):
+        monkeypatch.setattr(branching, "SMOOTHING", alpha)
+        tree = tree_of(inst)
+        rows = NodeRows((max(least, tree.robots_lower), tree.robots))
+        res = tree.solve_node(Node(-math.inf, 0, rows), None)
+        assert res.converged and (not least or tree.master.values()[2][tree.master.fleet_row] > 0)
+        got[alpha] = (res.value, res.bound, tree.stats.get("misprices", 0))
+    (v0, b0, m0), (v5, b5, m5), (v9, b9, m9) = got[0.0], got[0.5], got[0.9]
+    assert v5 == pytest.approx(v0, abs=1e-6) and v9 == pytest.approx(v0, abs=1e-6)
+    assert b0 == pytest.approx(v0, abs=1e-4)
+    assert b5 <= v0 + 1e-4 and b9 <= v0 + 1e-4
+    assert m0 == 0 and m5 + m9 > 0  # smoothing ran, and mis-priced at least once
+
+
+def test_a_compacted_pool_keeps_the_lp_and_every_route_in_its_column():
+    """Deleting routes out of the support leaves the LP's optimum and basis (the next solve
+    takes no simplex iteration), and every route left is still its own HiGHS column: its
+    cost, its task rows and its fleet row."""
+    tree, _, res, _ = fractional_root()
+    m = tree.master
+    before = len(m.routes)
+    gone = m.compact(before // 3)
+    assert gone > 0 and len(m.routes) == before - gone
+    assert m.solve(None) and m.values()[0] == pytest.approx(res.value)
+    assert m.h.getInfo().simplex_iteration_count == 0
+    lp = m.h.getLp()
+    starts, index = np.asarray(lp.a_matrix_.start_), np.asarray(lp.a_matrix_.index_)
+    values = np.asarray(lp.a_matrix_.value_)
+    for route, col, cost in zip(m.routes, m.route_cols, m.cost, strict=True):
+        assert lp.col_cost_[col] == pytest.approx(cost) == m.route_cost(route)
+        rows = dict(zip(index[starts[col]: starts[col + 1]].tolist(),
+                        values[starts[col]: starts[col + 1]].tolist(), strict=True))
+        want = {j - 1: float(route.count(j)) for j in set(route)} | {m.fleet_row: 1.0}
+        assert rows == want
+    assert all(lp.col_cost_[c] == m.big for c in m.art_cols)
+    assert m.add([m.routes[0]]) == 0  # a route left is known; a deleted one may come back
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_branch_and_price_with_a_tiny_pool_still_proves_the_routing_optimum(monkeypatch, seed):
+    import mrta.exact.branching as branching
+
+    monkeypatch.setattr(branching, "POOL_LIMIT", 30)
+    monkeypatch.setattr(branching, "POOL_KEEP", 15)
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=10, robots=10,
+                             battery=36, seed=seed)
+    tree = tree_of(inst)
+    bound, finished, values = run_routing(tree)
+    optimum = routing_optimum(inst).cost
+    assert tree.stats["columns_deleted"] > 0
+    assert finished and min(values) == pytest.approx(optimum) and bound == pytest.approx(optimum)
