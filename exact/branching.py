@@ -253,14 +253,7 @@ class RoutingTree:
                     self.stats["misprices"] = self.stats.get("misprices", 0) + 1
                     center = y
             if not new:
-                routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start,
-                                           relaxed=True,
-                                           max_labels=min(HEURISTIC_LABELS,
-                                                          self.label_budget(deadline)),
-                                           max_work=self.work_budget(deadline))
-                self.stats["labels"] += pr.labels
-                self.stats["work"] += pr.work
-                new = m.add(routes, forbidden)
+                new = m.add(self.heuristic(carc, allowed, comp, start, deadline), forbidden)
             if not new:  # the heuristic found nothing new: the exact labelling
                 self.stats["exact_pricings"] += 1
                 t1 = now()
@@ -320,15 +313,22 @@ class RoutingTree:
             z = float(sep[: self.n].sum()) + mu * (lo if mu > 0 else hi if mu < 0 else 0)
             lagrange = self.dual_bound(z, pr.bound(scarc, allowed, comp, sstart), rows.fleet,
                                        cap, mu, farley=False)
-        routes, _, _, _ = pr.price(scarc, self.sparse(scarc, allowed), comp, sstart,
-                                   relaxed=True,
+        routes = self.heuristic(scarc, allowed, comp, sstart, deadline)
+        pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)  # back at y
+        keep = [r for r in routes if _reduced_cost(r, carc, start) < -TOL]
+        return keep, sep, lagrange
+
+    def heuristic(self, carc: np.ndarray, allowed: np.ndarray, comp: np.ndarray | None,
+                  start: float, deadline: Deadline) -> list[tuple[int, ...]]:
+        """The heuristic pricing's routes at the arc costs ``carc`` (over :meth:`sparse`'s
+        graph, within its label and work budgets)."""
+        pr = self.pricer
+        routes, _, _, _ = pr.price(carc, self.sparse(carc, allowed), comp, start, relaxed=True,
                                    max_labels=min(HEURISTIC_LABELS, self.label_budget(deadline)),
                                    max_work=self.work_budget(deadline))
         self.stats["labels"] += pr.labels
         self.stats["work"] += pr.work
-        pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)  # back at y
-        keep = [r for r in routes if _reduced_cost(r, carc, start) < -TOL]
-        return keep, sep, lagrange
+        return routes
 
     def sparse(self, carc: np.ndarray, allowed: np.ndarray) -> np.ndarray:
         """The heuristic pricing's graph: of each task's arcs to other tasks, its SPARSE
