@@ -131,9 +131,7 @@ class _Run:
         if key in self.seen:
             return self.seen[key]
         self.stats["partitions"] += 1
-        share = self.deadline if self.deadline.at is None else Deadline.within(
-            LEAF_SHARE * self.deadline.left())
-        return self.settle(key, lf, share)
+        return self.settle(key, lf, self.deadline.part(LEAF_SHARE))
 
     def settle(self, key: frozenset[frozenset[int]], lf: Leaf, deadline: Deadline) -> float:
         got = settle_partition(self.inst, lf.routes, lf.value, self.best_cost, deadline,

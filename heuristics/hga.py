@@ -308,7 +308,7 @@ def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.rando
     while width > 1 and not end.passed():
         width //= 2
         search = LocalSearch(inst, stagger=width)
-        until = end if end.at is None else Deadline.within(RESLACK_SHARE * end.left())
+        until = end.part(RESLACK_SHARE)
         routes = perturbed(search, [list(r) for r in routes], rng, until)
         sol = planned_solution(inst, [list(r) for r in routes], "hga", book, deadline=end)
         if sol is not None:

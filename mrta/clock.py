@@ -81,6 +81,11 @@ class Deadline:
         if self.at is not None and now() >= self.at:
             raise OutOfTime("the time limit ran out")
 
+    def part(self, fraction: float) -> Deadline:
+        """``fraction`` of the time left, from now (never stays never): a phase's share of
+        what the run has left."""
+        return self if self.at is None else Deadline.within(fraction * self.left())
+
     def sooner(self, seconds: float) -> Deadline:
         """This deadline moved ``seconds`` earlier (never stays never): for a solver that
         runs past its own limit by about that much."""
