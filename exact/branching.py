@@ -181,11 +181,11 @@ class RoutingTree:
         scaled = (z * self.c_min / (self.c_min - m) if farley and z > 0 and self.c_min > 0
                   else -math.inf)
         best = max(lagrange, scaled)
-        lo, hi = fleet
+        lo = fleet[0]
         if lo <= cap:
             # z less the fleet row's share (at the bound the dual says is active); routes
             # cost at least rc* + mu less the task rows' share each
-            rest = z - mu * (lo if mu > 0 else hi if mu < 0 else 0)
+            rest = z - _fleet_share(mu, fleet)
             k = np.arange(max(lo, 0), cap + 1, dtype=np.float64)
             per = np.maximum(rest + k * (least_rc + mu),
                              k * self.fixed + self.dc * self.moves_floor)
@@ -309,8 +309,7 @@ class RoutingTree:
         lagrange = -math.inf
         if not rows.edges:  # b'sep: the task rows and the fleet row only
             mu = float(sep[m.fleet_row])
-            lo, hi = rows.fleet
-            z = float(sep[: self.n].sum()) + mu * (lo if mu > 0 else hi if mu < 0 else 0)
+            z = float(sep[: self.n].sum()) + _fleet_share(mu, rows.fleet)
             lagrange = self.dual_bound(z, pr.bound(scarc, allowed, comp, sstart), rows.fleet,
                                        cap, mu, farley=False)
         routes = self.heuristic(scarc, allowed, comp, sstart, deadline)
@@ -674,3 +673,10 @@ def _reduced_cost(route: tuple[int, ...], carc: np.ndarray, start: float) -> flo
     """A route's reduced cost at the duals of the arc costs ``carc`` (no cuts)."""
     stops = np.array([0, *route, 0], dtype=np.int64)
     return start + float(carc[stops[:-1], stops[1:]].sum())
+
+
+def _fleet_share(mu: float, fleet: tuple[int, int]) -> float:
+    """The fleet row's part of b'y: its dual times the bound the dual's sign says is active
+    (the low bound for mu > 0, the high one for mu < 0)."""
+    lo, hi = fleet
+    return mu * (lo if mu > 0 else hi if mu < 0 else 0)
