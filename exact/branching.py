@@ -134,6 +134,9 @@ class RoutingTree:
         if float(fixed_cost).is_integer() and float(distance_cost).is_integer():
             self.grain = float(math.gcd(int(fixed_cost), int(distance_cost)))
         self.master.add([(j,) for j in range(1, n_tasks + 1)])
+        # routes that join the columns once the root's column generation has ended (the
+        # driver's: its incumbent's, which as first columns would stall the root's LP)
+        self.after_root: list[tuple[int, ...]] = []
         self.pseudo: dict[Edge, PseudoCost] = {}  # reliability branching's, per edge probed
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
                                       "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
@@ -382,6 +385,9 @@ class RoutingTree:
                 break
             self.stats["nodes"] += 1
             res = self.solve_node(node, deadline)
+            if self.after_root:
+                self.master.add(self.after_root)
+                self.after_root = []
             if res.eliminated:
                 node.rows = replace(node.rows, eliminated=node.rows.eliminated | res.eliminated)
                 self.stats["eliminated"] = self.stats.get("eliminated", 0) + len(res.eliminated)

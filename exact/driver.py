@@ -80,6 +80,17 @@ def ng_size(n_tasks: int) -> int:
     return 16 if n_tasks <= 60 else 8
 
 
+# Up to this many tasks the incumbent's routes are the first columns with the singletons; above
+# it they join once the root's column generation has ended. As first columns they make the LP's
+# first optimum that plan, an integral and fully degenerate vertex with extreme duals: on
+# random-32-32-20 with 400 tasks the LP's value did not move in 228 iterations; bound-only in
+# 120 s, scale.py's Berlin_1_256 at 200 tasks proved 3732 with them first and 7194 without,
+# warehouse-10-20-10-2-1 at 200 7484 and 7774, random-32-32-20 at 100 and 200 the same (952,
+# 1550). Below, they help: warehouse-10-20-10-2-1 with 40 tasks (seed 3) proved in 95 s with
+# them first and did not in 120 s with them after the root, random-32-32-20 with 60 (seed 1)
+# in 99 s and not in 120 s.
+FIRST_COLUMNS_TASKS = 100
+
 class _Run:
     """One run's state: the incumbent, the bound of unsettled partitions, the figures."""
 
@@ -167,9 +178,13 @@ class _Run:
                            distance_cost=inst.distance_cost, unreachable=UNREACHABLE,
                            incumbent=self.best_cost, threads=self.threads,
                            ng_size=ng_size(inst.n_tasks), log=self.log)
-        if self.best is not None:  # the incumbent's routes as the first columns
+        if self.best is not None:  # the incumbent's routes as columns (FIRST_COLUMNS_TASKS)
             point = {c: k for k, c in enumerate(inst.tasks, start=1)}
-            tree.master.add([[point[c] for c in r.tasks] for r in self.best.routes])
+            routes = [tuple(point[c] for c in r.tasks) for r in self.best.routes]
+            if inst.n_tasks <= FIRST_COLUMNS_TASKS:
+                tree.master.add(routes)
+            else:
+                tree.after_root = routes
         return tree
 
     def incumbent(self) -> None:

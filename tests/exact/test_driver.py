@@ -323,3 +323,43 @@ def test_a_partition_whose_floor_reaches_the_incumbent_is_not_retried(monkeypatc
     run.leaf(Leaf([[1, 2], [3]], 200.0))
     run.retry()
     assert "leaf_retries" not in run.stats
+
+
+@pytest.mark.parametrize("first", [True, False])
+def test_the_incumbents_routes_are_first_columns_or_join_after_the_root(first, monkeypatch):
+    """Up to FIRST_COLUMNS_TASKS the incumbent's routes are in the root's first LP; above it
+    they are held back until the root's column generation has ended, then join; both prove."""
+    from mrta.exact import branching, driver
+    from mrta.exact.route_master import RouteMaster, canonical
+
+    monkeypatch.setattr(driver, "FIRST_COLUMNS_TASKS", 1000 if first else 0)
+    seen: list[tuple[set[tuple[int, ...]], list[tuple[int, ...]]]] = []
+    trees: list[branching.RoutingTree] = []
+    solve_node = branching.RoutingTree.solve_node
+
+    def spy(self, node, deadline):
+        if not seen:
+            seen.append((set(self.master.keys), list(self.after_root)))
+            trees.append(self)
+        return solve_node(self, node, deadline)
+
+    monkeypatch.setattr(branching.RoutingTree, "solve_node", spy)
+    added: list[list[tuple[int, ...]]] = []
+    add = RouteMaster.add
+
+    def add_spy(self, routes, forbidden=None):
+        routes = list(routes)
+        added.append([tuple(r) for r in routes])
+        return add(self, routes, forbidden)
+
+    monkeypatch.setattr(RouteMaster, "add", add_spy)
+    inst = instance_from_dict(tomllib.loads(TWO_RINGS))  # the incumbent: two rings
+    sol = solve_with("branch-and-price", inst, time_limit=60)
+    assert sol.status == Status.OPTIMAL and sol.objective == pytest.approx(185.2)
+    keys, held = seen[0]
+    multi = [canonical(r) for r in held if len(r) > 1]
+    if first:
+        assert not held and any(len(k) > 1 for k in keys)  # in the first LP
+    else:
+        assert multi and not set(multi) & keys  # routes of several tasks, not yet columns
+        assert held in added and not trees[0].after_root  # then joined, once
