@@ -8,9 +8,12 @@ small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 wi
 tasks (seed 1; battery 120 on the 32x32 maps, 300 on the warehouse; robots = tasks) within
 --time-limit. large (issue 12's targets): 24 tasks on room-32-32-4 (60 s), 30 on
 warehouse-10-20-10-2-1 with waits (120 s), 40 on random-32-32-20 (120 s), by branch-and-price.
-bounds: bound_only on random-32-32-20 with 100, 200 and 400 tasks (120 s): the proven bound's
-ratio to the best known cost (the cheaper of exact's plan and PyVRP's in 30 s, both
-validated). Columns: status, proof, cost, bound, gap, robots, collisions, iterations
+bounds: bound_only (120 s) on random-32-32-20 with 100, 200 and 400 tasks (battery 120,
+robots = tasks), and on warehouse-10-20-10-2-1 and Berlin_1_256 with 100 and 200 tasks
+(benchmarks/scale.py's instances: waits, batteries 300 and 600, robots = max(10, tasks // 10)):
+the proven bound's ratio to the best known cost (the cheaper of exact's plan and PyVRP's in
+30 s, both validated). --bound-maps picks the maps (default all three). Columns: status,
+proof, cost, bound, gap, robots, collisions, iterations
 (the subset master's partitions, or branch-and-price's column-generation iterations), nodes,
 seconds; then the largest task count proven optimal on each map and the bounds' ratios.
 
@@ -51,6 +54,10 @@ LARGE = [("room-32-32-4.map", 24, 120, False, 60.0),
          ("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0),
          ("random-32-32-20.map", 40, 120, False, 120.0)]
 BOUNDS = [("random-32-32-20.map", n, 120, False, 120.0) for n in (100, 200, 400)]
+# issue 22's warehouse and Berlin bound targets, on scale.py's instances of those maps
+SCALE_BOUNDS = [("warehouse-10-20-10-2-1", n) for n in (100, 200)] + [
+    ("Berlin_1_256", n) for n in (100, 200)]
+BOUND_LIMIT = 120.0
 # issue 22's proof targets: (map, tasks, battery, waits, limit, robots), on every --seeds
 PROOFS = [("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0, 6),
           ("warehouse-10-20-10-2-1.map", 40, 300, True, 120.0, 8),
@@ -58,10 +65,12 @@ PROOFS = [("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0, 6),
 
 
 def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
-        bound_only: bool = False, strategy: str | None = None, robots: int | None = None
-        ) -> tuple[list[object], mrta.Solution, float]:
-    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=robots or n,
-                             battery=battery, seed=seed, allow_wait=wait)
+        bound_only: bool = False, strategy: str | None = None, robots: int | None = None,
+        inst: mrta.Instance | None = None) -> tuple[list[object], mrta.Solution, float]:
+    """One exact run on the generated instance (or on ``inst``, given)."""
+    if inst is None:
+        inst = generate_instance(map_path=shared_map(name), tasks=n, robots=robots or n,
+                                 battery=battery, seed=seed, allow_wait=wait)
     t0 = time.perf_counter()
     if strategy is None or (strategy == "subset" and n > MAX_TASKS):
         sol = exact.solve(inst, time_limit=limit, bound_only=bound_only)
@@ -80,18 +89,16 @@ def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
     return row, sol, seconds
 
 
-def peer_cost(name: str, n: int, battery: int, seed: int) -> float | None:
+def peer_cost(inst: mrta.Instance) -> float | None:
     """PyVRP's validated plan (30 s) as a second known cost, if the peers extra is there."""
     try:
         from mrta.peers import pyvrp_peer
     except ImportError:
         return None
-    inst = generate_instance(map_path=shared_map(name), tasks=n, robots=n, battery=battery,
-                             seed=seed)
     sol = pyvrp_peer.solve(inst, seed=1, time_limit=30.0)
     if not sol.status.has_solution or not mrta.validate(inst, sol).feasible:
         return None
-    print(f"  pyvrp {name} {n} tasks: {sol.objective}", file=sys.stderr, flush=True)
+    print(f"  pyvrp {inst.name}: {sol.objective}", file=sys.stderr, flush=True)
     return float(sol.objective or 0)
 
 
@@ -133,6 +140,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--seeds", default="1,2,3", help="the proofs part's generate seeds")
     ap.add_argument("--parts", default="small,large,bounds")
+    ap.add_argument("--bound-maps", default="random-32-32-20,warehouse-10-20-10-2-1,Berlin_1_256",
+                    help="the bounds part's maps (default all three)")
     ap.add_argument("--strategy", choices=STRATEGIES, default=None,
                     help="the routing master (default: exact.solve's choice)")
     args = ap.parse_args()
@@ -153,14 +162,21 @@ def main() -> None:
         if sol.status == mrta.Status.OPTIMAL and seconds <= limit:
             largest[name] = max(largest.get(name, 0), n)
     if "bounds" in parts:
-        for name, n, battery, wait, limit in BOUNDS:
-            row, sol, _ = run(name, n, battery, wait, limit, args.seed, bound_only=True,
-                              strategy=args.strategy)
+        from scale import instance
+
+        bound_maps = set(args.bound_maps.split(","))
+        bounds = [(name, n, generate_instance(map_path=shared_map(name), tasks=n, robots=n,
+                                              battery=battery, seed=args.seed))
+                  for name, n, battery, _, _ in BOUNDS if name.removesuffix(".map") in bound_maps]
+        bounds += [(name, n, instance(name, n, args.seed)) for name, n in SCALE_BOUNDS
+                   if name in bound_maps]
+        for name, n, inst in bounds:
+            row, sol, _ = run(name, n, inst.battery, inst.allow_wait, BOUND_LIMIT, args.seed,
+                              bound_only=True, strategy=args.strategy, inst=inst)
             rows.append(row)
-            best = min(c for c in (sol.objective, peer_cost(name, n, battery, args.seed))
-                       if c is not None)
+            best = min(c for c in (sol.objective, peer_cost(inst)) if c is not None)
             if sol.bound is not None:
-                ratios.append((n, sol.bound / best, best))
+                ratios.append((f"{name.removesuffix('.map')} {n} tasks", sol.bound / best, best))
     proofs = []
     if "proofs" in parts:
         for name, n, battery, wait, limit, fleet in PROOFS:
@@ -179,9 +195,9 @@ def main() -> None:
         print(f"proofs: {proven} of {len(proofs)} proven optimal within their limit")
     for name in sorted(largest):
         print(f"{name}: largest task count proven optimal within its limit: {largest[name]}")
-    for n, ratio, best in ratios:
-        print(f"random-32-32-20 {n} tasks: proven bound / best known cost ({best:g}, the "
-              f"cheaper of exact's plan and PyVRP's) = {ratio:.4f}")
+    for label, ratio, best in ratios:
+        print(f"{label}: proven bound / best known cost ({best:g}, the cheaper of exact's plan "
+              f"and PyVRP's) = {ratio:.4f}")
 
 
 if __name__ == "__main__":
