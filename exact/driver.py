@@ -91,6 +91,7 @@ def ng_size(n_tasks: int) -> int:
 # in 99 s and not in 120 s.
 FIRST_COLUMNS_TASKS = 100
 
+
 class _Run:
     """One run's state: the incumbent, the bound of unsettled partitions, the figures."""
 
