@@ -151,19 +151,22 @@ class RouteMaster:
                     rows[row] = float(hits)
             ub = 0.0 if forbidden and any(e in forbidden for e in edges) else self.inf
             ri = np.array(list(rows), dtype=np.int32)
-            self.h.addCol(self.route_cost(key), 0.0, ub, len(ri), ri,
-                          np.array(list(rows.values())))
+            cost = self.route_cost(key)
+            self.h.addCol(cost, 0.0, ub, len(ri), ri, np.array(list(rows.values())))
             self.keys[key] = col
             self.routes.append(key)
-            self.cost.append(self.route_cost(key))
-
+            self.cost.append(cost)
             self.edges_of.append(edges)
-            for e, k in edges.items():
-                self.with_edge.setdefault(e, []).append((col, k))
+            self._index_edges(col, edges)
             new += 1
         if new:
             self.used = np.concatenate([self.used, np.full(new, self.turn, dtype=np.int64)])
         return new
+
+    def _index_edges(self, col: int, edges: dict[Edge, int]) -> None:
+        """Record that column ``col`` traverses each edge of ``edges`` that many times."""
+        for e, k in edges.items():
+            self.with_edge.setdefault(e, []).append((col, k))
 
     def support(self, x: np.ndarray) -> None:
         """Stamp the routes that the LP's solution ``x`` uses with this turn."""
@@ -205,8 +208,7 @@ class RouteMaster:
         self.keys = dict(zip(self.routes, self.route_cols, strict=True))
         self.with_edge = {}
         for col, edges in zip(self.route_cols, self.edges_of, strict=True):
-            for e, k in edges.items():
-                self.with_edge.setdefault(e, []).append((col, k))
+            self._index_edges(col, edges)
         self.n_cols -= len(cols)
         return len(cols)
 
