@@ -53,7 +53,7 @@ MAPS = {"random-32-32-10.map": 120, "room-32-32-4.map": 120, "maze-32-32-2.map":
 LARGE = [("room-32-32-4.map", 24, 120, False, 60.0),
          ("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0),
          ("random-32-32-20.map", 40, 120, False, 120.0)]
-BOUNDS = [("random-32-32-20.map", n, 120, False, 120.0) for n in (100, 200, 400)]
+BOUNDS = [("random-32-32-20.map", n, 120) for n in (100, 200, 400)]  # (map, tasks, battery)
 # issue 22's warehouse and Berlin bound targets, on scale.py's instances of those maps
 SCALE_BOUNDS = [("warehouse-10-20-10-2-1", n) for n in (100, 200)] + [
     ("Berlin_1_256", n) for n in (100, 200)]
@@ -167,7 +167,7 @@ def main() -> None:
         bound_maps = set(args.bound_maps.split(","))
         bounds = [(name, n, generate_instance(map_path=shared_map(name), tasks=n, robots=n,
                                               battery=battery, seed=args.seed))
-                  for name, n, battery, _, _ in BOUNDS if name.removesuffix(".map") in bound_maps]
+                  for name, n, battery in BOUNDS if name.removesuffix(".map") in bound_maps]
         bounds += [(name, n, instance(name, n, args.seed)) for name, n in SCALE_BOUNDS
                    if name in bound_maps]
         for name, n, inst in bounds:
