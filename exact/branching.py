@@ -37,10 +37,17 @@ EXACT_ROUTES = 200  # columns an exact pricing returns at most
 LAST_SHARE = 0.85  # of the time left: an exact pricing's next try after its budget cut it
 MAX_RETRIES = 3  # such tries per node
 WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see work_budget)
-# subset-row cuts: at most 63 (a bit each in a label), separated at the root. Off: measured
-# on random-32-32-20, 16 cuts left 40 tasks at the same bound in 120 s (624, 102 nodes instead
-# of 252), and at 100 tasks 8 cuts slowed the root so much that bound_only proved 910, not 950
-MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 0, 8, 2, 0
+# limited-memory subset-row cuts (route_master.cut_hits): at most 63 alive (a bit each in a
+# label), separated at the root in rounds of 8 while the root's last solve took at most
+# CUT_TIME_SHARE of the time left; before each round the cuts slack in the root's LP are
+# dropped. bound_only on random-32-32-20 with 100 tasks (120 s, robots = tasks) proved 958 /
+# 1048 / 1058 on seeds 1 / 2 / 3 against 952 / 1046 / 1056 without cuts (root LP 904.9 -> 917
+# on seed 1); exact proved random 60 tasks (8 robots, seed 1) in 98.8 s (112.9 s without) and
+# warehouse 40 tasks seed 3 in 108.8 s (101.7 s). With every task in each cut's memory (the
+# cuts of Jepsen et al.) a round's pricing took up to 166 s at 100 tasks.
+MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 63, 8, 12, 0
+CUT_TIME_SHARE = 0.1  # a node's round of cuts after its first only if its last solve took at
+# most this share of the time left (each round's cuts slow the pricing of every node after it)
 SEPARATE_MAX_TASKS = 150  # triplet enumeration
 STRONG = 8  # edges whose children are looked at before branching, at most
 RELIABLE = 2  # probes of an edge after which its pseudo-costs score it
@@ -236,7 +243,7 @@ class RoutingTree:
             if node.depth == 0:
                 self.stats["root_lp"] = z  # the restricted master's value, last seen
             carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
-            pr.set_cuts(m.cuts, m.cut_duals(y))
+            pr.set_cuts(m.cuts, m.cut_duals(y), m.cut_memory)
             start = self.fixed - y[m.fleet_row]
             t0 = now()
             comp = pr.completion(carc, allowed, deadline.seconds())
@@ -384,17 +391,24 @@ class RoutingTree:
                 heap.clear()
                 break
             self.stats["nodes"] += 1
+            started = now()
             res = self.solve_node(node, deadline)
+            spent = now() - started
+            if res.converged and node.depth <= CUT_DEPTH:  # where cuts are separated
+                self.stats["cuts_dropped"] = (self.stats.get("cuts_dropped", 0)
+                                              + self.master.drop_inactive_cuts())
             if self.after_root:
                 self.master.add(self.after_root)
                 self.after_root = []
             if res.eliminated:
                 node.rows = replace(node.rows, eliminated=node.rows.eliminated | res.eliminated)
                 self.stats["eliminated"] = self.stats.get("eliminated", 0) + len(res.eliminated)
-            if not fleet_only and (self.stats["nodes"] in (1, 10)
-                                   or self.stats["nodes"] % 100 == 0):
+            # the dives, once a node (not again after each of its rounds of cuts)
+            again = node.seq in cut_rounds
+            if not fleet_only and not again and (self.stats["nodes"] in (1, 10)
+                                                 or self.stats["nodes"] % 100 == 0):
                 self.dive(leaf, deadline)
-            if self.stats["nodes"] == 1 and not res.pruned and not res.timed_out:
+            if self.stats["nodes"] == 1 and not again and not res.pruned and not res.timed_out:
                 self.cg_dive(node.rows, leaf, deadline)
             if res.timed_out:
                 heap.append(Node(res.bound, 0, node.rows))
@@ -405,12 +419,14 @@ class RoutingTree:
             if (res.converged and res.x is not None and not fleet_only
                     and len(self.master.cuts) < MAX_CUTS
                     and self.n <= SEPARATE_MAX_TASKS and node.depth <= CUT_DEPTH
-                    and cut_rounds.get(node.seq, 0) < CUT_ROUNDS):
+                    and cut_rounds.get(node.seq, 0) < CUT_ROUNDS
+                    and (deadline.at is None or node.seq not in cut_rounds
+                         or spent <= CUT_TIME_SHARE * deadline.left())):
                 cuts = self.master.separate(res.x, min(CUTS_PER_ROUND,
                                                        MAX_CUTS - len(self.master.cuts)))
                 if cuts:  # tighten the node's LP and solve it again
-                    for tri in cuts:
-                        self.master.add_cut(tri)
+                    for tri, memory in cuts:
+                        self.master.add_cut(tri, memory)
                     self.stats["cuts"] = len(self.master.cuts)
                     cut_rounds[node.seq] = cut_rounds.get(node.seq, 0) + 1
                     heapq.heappush(heap, Node(res.bound, node.seq, node.rows, node.depth))
@@ -557,7 +573,7 @@ class RoutingTree:
                         return
                     z, x, y = m.values()
                     carc = pr.arc_costs(y[: self.n], m.edge_duals(y) if m.edge_row else None)
-                    pr.set_cuts(m.cuts, m.cut_duals(y))
+                    pr.set_cuts(m.cuts, m.cut_duals(y), m.cut_memory)
                     comp = pr.completion(carc, allowed, end.seconds())
                     routes, _, _, _ = pr.price(carc, allowed, comp,
                                                self.fixed - y[m.fleet_row], relaxed=True,

@@ -37,6 +37,7 @@ compiled and 10.0 s as plain Python, 124x). Without numba they run as plain Pyth
 from __future__ import annotations
 
 import heapq
+from collections.abc import Collection, Sequence
 
 import numpy as np
 
@@ -158,8 +159,8 @@ def _useless_from(best_rc: float, nroutes: int, max_routes: int, rcost: np.ndarr
 def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: float,
           battery: int, ng: np.ndarray, pos: np.ndarray, comp: np.ndarray, use_comp: bool,
           relaxed: bool, max_labels: int, max_work: int, max_routes: int, tol: float,
-          half: int, prize: np.ndarray, service: int, cut_of: np.ndarray, cut_pen: np.ndarray
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool, int]:
+          half: int, prize: np.ndarray, service: int, cut_of: np.ndarray, cut_pen: np.ndarray,
+          cut_mem: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, bool, int]:
     """Labelling over ng-routes. Returns (route costs, route lengths, route tasks flattened,
     labels made, least reduced cost found, complete, work done).
 
@@ -173,10 +174,15 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
     too dear, and a label at i whose cheapest join is too dear ends the search at i).
     ``prize[j]`` is task j's dual (counted in both halves of a join, so given back once).
 
-    Subset-row cuts (Jepsen et al. 2008) on task triplets: ``cut_of[j]`` has bit k set if
-    task j is in cut k, ``cut_pen[k] >= 0`` is minus its dual. A label keeps the parity of its
-    visits to each cut; every second visit pays the penalty. Dominance then needs the cost
-    plus the penalties the dominating label may still pay where the other would not.
+    Subset-row cuts (Jepsen et al. 2008) on task triplets, with limited memory (Pecin, Pessoa,
+    Poggi, Uchoa 2017): ``cut_of[j]`` has bit k set if task j is in cut k, ``cut_mem[j]`` if
+    j is in cut k's memory (its tasks and more), ``cut_pen[k] >= 0`` is minus its dual. A
+    label keeps the parity of its visits to each cut, forgotten where it enters a task out of
+    the cut's memory; every second visit remembered pays the penalty
+    (:func:`mrta.exact.route_master.cut_hits` counts the same for a column). Dominance then
+    needs the cost plus the penalties the dominating label may still pay where the other
+    would not. A join of two halves by the arc i -> j pays where both remember an odd visit
+    (a parity at i or j is already forgotten there if it is out of the memory).
 
     ``work`` counts the steps whose time does not grow with a label's count alone: each
     extension tried, each dominance comparison, each join tried. The search stops where it
@@ -266,9 +272,10 @@ def label(tarc: np.ndarray, carc: np.ndarray, allowed: np.ndarray, start_cost: f
             nc = c + carc[i, j]
             nb = cb
             if n_cuts:
+                nb = cb & cut_mem[j]  # out of a cut's memory its parity is forgotten
                 hit = cut_of[j]
-                nc += _penalty(hit & cb, cut_pen)
-                nb = cb ^ hit
+                nc += _penalty(hit & nb, cut_pen)
+                nb ^= hit
             if use_comp:
                 if nc + comp[j, battery - nt] >= -tol:
                     continue
@@ -525,14 +532,24 @@ class Pricer:
         self.prize = np.zeros(n1)
         self.bidirectional = True
         self.cut_of = np.zeros(n1, dtype=np.int64)  # subset-row cuts: see :func:`label`
+        self.cut_mem = np.zeros(n1, dtype=np.int64)
         self.cut_pen = np.zeros(0)
 
-    def set_cuts(self, triplets: list[tuple[int, int, int]], duals: np.ndarray) -> None:
-        """The subset-row cuts' members and penalties (minus their <= rows' duals)."""
+    def set_cuts(self, triplets: Sequence[tuple[int, int, int]], duals: np.ndarray,
+                 memories: Sequence[Collection[int]] | None = None) -> None:
+        """The subset-row cuts' members, memories (None: every task, the cuts of Jepsen et al.)
+        and penalties (minus their <= rows' duals)."""
         self.cut_of = np.zeros(self.n1, dtype=np.int64)
+        self.cut_mem = np.zeros(self.n1, dtype=np.int64)
         for k, tri in enumerate(triplets):
+            bit = np.int64(1) << k
             for j in tri:
-                self.cut_of[j] |= np.int64(1) << k
+                self.cut_of[j] |= bit
+            if memories is None:
+                self.cut_mem[1:] |= bit
+            else:
+                for j in {*tri, *memories[k]}:
+                    self.cut_mem[j] |= bit
         self.cut_pen = np.maximum(0.0, -np.asarray(duals, dtype=np.float64))
 
     def arc_costs(self, task_duals: np.ndarray, edge_duals: np.ndarray | None = None
@@ -598,7 +615,7 @@ class Pricer:
         costs, lengths, flat, made, best, complete, work = label(
             self.tarc, carc, allowed, float(start_cost), self.battery, self.ng, self.pos,
             table, use, relaxed, max_labels, max_work, max_routes, tol, half, self.prize,
-            self.service, self.cut_of, self.cut_pen)
+            self.service, self.cut_of, self.cut_pen, self.cut_mem)
         self.labels = int(made)
         self.work = int(work)
         routes, at = [], 0

@@ -17,7 +17,7 @@ whether or not it uses them.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +41,36 @@ def route_edges(route: Sequence[int]) -> dict[Edge, int]:
         e = (a, b) if a < b else (b, a)
         out[e] = out.get(e, 0) + 1
     return out
+
+
+def cut_hits(route: Sequence[int], tri: Collection[int], memory: Collection[int]) -> int:
+    """A route's coefficient in the limited-memory subset-row cut on the task triplet ``tri``
+    with ``memory`` (Pecin, Pessoa, Poggi and Uchoa 2017): along the route, each second visit to
+    the triplet counts, the count of visits forgotten at every task out of the memory (the
+    triplet's tasks are always in it). With every task in the memory: floor(visits / 2), the
+    cut of Jepsen et al. (2008). The labelling counts the same
+    (:func:`mrta.exact.labelling.label`)."""
+    odd = False
+    hits = 0
+    for j in route:
+        if j in tri:
+            hits += odd
+            odd = not odd
+        elif j not in memory:
+            odd = False
+    return hits
+
+
+def cut_memory(routes: Iterable[Sequence[int]], tri: Collection[int]) -> frozenset[int]:
+    """The least memory with which every route of ``routes`` keeps its full coefficient in the
+    cut on ``tri``: the tasks between each first and second, third and fourth (and so on)
+    visit of a route to the triplet, and the triplet's own."""
+    memory = set(tri)
+    for r in routes:
+        at = [k for k, j in enumerate(r) if j in tri]
+        for a, b in zip(at[::2], at[1::2], strict=False):
+            memory.update(r[a + 1: b])
+    return frozenset(memory)
 
 
 @dataclass
@@ -103,6 +133,7 @@ class RouteMaster:
         self.edge_row: dict[Edge, int] = {}
         self.n_rows = n + 1
         self.cuts: list[tuple[int, int, int]] = []  # subset-row cuts on task triplets
+        self.cut_memory: list[frozenset[int]] = []  # and their memories (see cut_hits)
         self.cut_rows: list[int] = []
         self.switched = False  # a node's bounds were set: the next solve is dual simplex
 
@@ -145,8 +176,8 @@ class RouteMaster:
             for e, k in edges.items():
                 if e in self.edge_row:
                     rows[self.edge_row[e]] = float(k)
-            for tri, row in zip(self.cuts, self.cut_rows, strict=True):
-                hits = sum(key.count(j) for j in tri) // 2
+            for tri, mem, row in zip(self.cuts, self.cut_memory, self.cut_rows, strict=True):
+                hits = cut_hits(key, tri, mem)
                 if hits:
                     rows[row] = float(hits)
             ub = 0.0 if forbidden and any(e in forbidden for e in edges) else self.inf
@@ -212,25 +243,57 @@ class RouteMaster:
         self.n_cols -= len(cols)
         return len(cols)
 
-    def add_cut(self, tri: tuple[int, int, int]) -> None:
-        """The subset-row cut on a task triplet: sum_r floor(visits of tri by r / 2) x_r <= 1
-        (every integer solution visits the triplet once, so at most one route twice)."""
+    def add_cut(self, tri: tuple[int, int, int], memory: Collection[int] | None = None
+                ) -> None:
+        """The limited-memory subset-row cut on a task triplet: sum_r cut_hits(r) x_r <= 1
+        (every integer solution visits the triplet once, so no route twice); ``memory`` None:
+        every task (floor(visits of tri by r / 2))."""
+        mem = frozenset(range(1, self.n + 1)) if memory is None else frozenset(memory)
         cols, vals = [], []
         for col, key in zip(self.route_cols, self.routes, strict=True):
-            hits = sum(key.count(j) for j in tri) // 2
+            hits = cut_hits(key, tri, mem)
             if hits:
                 cols.append(col)
                 vals.append(float(hits))
         self.h.addRow(-self.inf, 1.0, len(cols), np.array(cols, dtype=np.int32),
                       np.array(vals))
         self.cuts.append(tri)
+        self.cut_memory.append(mem)
         self.cut_rows.append(self.n_rows)
         self.n_rows += 1
 
+    def drop_inactive_cuts(self) -> int:
+        """Delete the cuts whose rows are slack in the last LP (basic slack, zero dual): the
+        LP's optimum and basis stay, and the pricing carries fewer cuts. Returns how many."""
+        import highspy
+
+        if not self.cuts:
+            return 0
+        status = self.h.getBasis().row_status
+        duals = np.asarray(self.h.getSolution().row_dual)
+        basic = highspy.HighsBasisStatus.kBasic
+        keep = [not (status[row] == basic and abs(duals[row]) < 1e-9) for row in self.cut_rows]
+        rows = np.array(sorted(r for r, k in zip(self.cut_rows, keep, strict=True) if not k),
+                        dtype=np.int32)
+        if not len(rows):
+            return 0
+        self.h.deleteRows(len(rows), rows)
+
+        def moved(row: int) -> int:  # HiGHS numbers the rows left in order
+            return int(row - np.searchsorted(rows, row))
+
+        self.cuts = [c for c, k in zip(self.cuts, keep, strict=True) if k]
+        self.cut_memory = [c for c, k in zip(self.cut_memory, keep, strict=True) if k]
+        self.cut_rows = [moved(r) for r, k in zip(self.cut_rows, keep, strict=True) if k]
+        self.edge_row = {e: moved(r) for e, r in self.edge_row.items()}
+        self.n_rows -= len(rows)
+        return len(rows)
+
     def separate(self, x: np.ndarray, most: int, threshold: float = 0.05
-                 ) -> list[tuple[int, int, int]]:
+                 ) -> list[tuple[tuple[int, int, int], frozenset[int]]]:
         """The most violated subset-row cuts on triplets of tasks, by enumeration over the
-        fractional columns' counts."""
+        fractional columns' counts, each with the least memory that keeps its violation
+        (:func:`cut_memory` of the columns in the LP's support)."""
         xr = self.route_x(x)
         support = np.flatnonzero(xr > 1e-6)
         if not len(support) or np.all(xr[support] > 1 - 1e-6):
@@ -252,7 +315,8 @@ class RouteMaster:
                 if t3 not in have:
                     found.append((float(lhs[hit]), t3))
         found.sort(reverse=True)
-        return [t for _, t in found[:most]]
+        used = [self.routes[r] for r in support]
+        return [(t, cut_memory(used, t)) for _, t in found[:most]]
 
     def cut_duals(self, duals: np.ndarray) -> np.ndarray:
         return duals[np.array(self.cut_rows, dtype=np.int64)] if self.cut_rows else np.zeros(0)

@@ -19,7 +19,7 @@ from mrta.exact.branching import Node, RoutingTree
 from mrta.exact.cbs import settle
 from mrta.exact.driver import solve_with
 from mrta.exact.partition import Leaf
-from mrta.exact.route_master import Edge, NodeRows, route_edges
+from mrta.exact.route_master import Edge, NodeRows, cut_hits, cut_memory, route_edges
 from mrta.grid import UNREACHABLE
 from mrta.paths.routing_bound import routing_optimum
 from mrta.solution import Status
@@ -121,10 +121,13 @@ def cheapest_elementary_route(pr, carc: np.ndarray, start: float, battery: int,
 
 
 def cheapest_ng_route(pr, carc: np.ndarray, start: float, battery: int,
-                      cuts: list[tuple[int, int, int]], pen: np.ndarray) -> float:
+                      cuts: list[tuple[int, int, int]], pen: np.ndarray,
+                      memories: list[set[int]] | None = None) -> float:
     """The least reduced cost of an ng-route within the battery by dynamic programming over
     every state a label can be in (task, memory, parity of the visits to each cut, time) with
-    no dominance at all: the reference for the labelling's dominance rules."""
+    no dominance at all: the reference for the labelling's dominance rules. A cut's parity is
+    forgotten on a task out of its memory (``memories``; None: every task)."""
+    kept = memories or [set(range(carc.shape[0]))] * len(cuts)
     ng = [set(int(x) for x in row if x >= 0) for row in pr.ng]
     at: dict[tuple[int, frozenset[int], tuple[int, ...]], dict[int, float]] = {
         (0, frozenset(), (0,) * len(cuts)): {0: start}}
@@ -140,7 +143,8 @@ def cheapest_ng_route(pr, carc: np.ndarray, start: float, battery: int,
                 step = int(pr.tarc[i, j])
                 if j in memory or not pr.exists[i, j] or t + step > battery:
                     continue
-                visits = list(zip(cuts, pen, parity, strict=True))
+                visits = [(cut, p, odd and (j in cut or j in mem))
+                          for cut, p, odd, mem in zip(cuts, pen, parity, kept, strict=True)]
                 paid = cost + carc[i, j] + sum(p for cut, p, odd in visits if j in cut and odd)
                 flip = tuple(odd ^ (j in cut) for cut, _, odd in visits)
                 key = (j, frozenset((memory & ng[j]) | {j}), flip)
@@ -149,16 +153,18 @@ def cheapest_ng_route(pr, carc: np.ndarray, start: float, battery: int,
     return best
 
 
-def priced(pr, rng: np.random.Generator, n_cuts: int, most: float
+def priced(pr, rng: np.random.Generator, n_cuts: int, most: float,
+           memories: list[set[int]] | None = None
            ) -> tuple[np.ndarray, list[tuple[int, int, int]], np.ndarray, float]:
     """One exact labelling at random duals with ``n_cuts`` random subset-row cuts of
-    penalties up to ``most``: (arc costs, cuts, penalties, least reduced cost)."""
+    penalties up to ``most`` (and ``memories``, None: every task): (arc costs, cuts,
+    penalties, least reduced cost)."""
     n = pr.n1 - 1
     carc = pr.arc_costs(rng.uniform(0, 30, n))
     cuts = [tuple(int(x) for x in rng.choice(np.arange(1, n + 1), 3, replace=False))
             for _ in range(n_cuts)]
     pen = rng.uniform(0, most, n_cuts)
-    pr.set_cuts(cuts, -pen)
+    pr.set_cuts(cuts, -pen, memories)
     allowed = pr.exists.copy()
     comp = pr.completion(carc, allowed)
     _, _, least, complete = pr.price(carc, allowed, comp, pr.fixed_cost, relaxed=False,
@@ -191,6 +197,82 @@ def test_the_labelling_s_dominance_keeps_the_cheapest_ng_route_with_cuts():
         carc, cuts, pen, least = priced(pr, rng, 5, 40.0)
         assert least == pytest.approx(
             cheapest_ng_route(pr, carc, inst.fixed_cost, inst.battery, cuts, pen))
+
+
+def test_the_labelling_prices_limited_memory_cuts_as_the_columns_count_them():
+    """Limited-memory cuts (random memories of a few tasks): the least reduced cost is that
+    of the search over every state with no dominance, and each route the labelling returns
+    costs, with its coefficients by the master's rule (cut_hits), what the labelling says."""
+    inst = generate_instance(size=(8, 8), tasks=8, robots=8, battery=30, seed=5)
+    rng = np.random.default_rng(2)
+    forgot = 0
+    for _ in range(30):
+        pr = tree_of(inst, ng=3).pricer
+        memories = [set(int(x) for x in rng.choice(np.arange(1, 9), 2, replace=False))
+                    for _ in range(5)]
+        carc, cuts, pen, least = priced(pr, rng, 5, 40.0, memories)
+        assert least == pytest.approx(
+            cheapest_ng_route(pr, carc, inst.fixed_cost, inst.battery, cuts, pen, memories))
+        routes, costs, _, _ = pr.price(carc, pr.exists.copy(), pr.completion(carc, pr.exists),
+                                       inst.fixed_cost, relaxed=False, tol=-1e9,
+                                       max_routes=20)
+        for route, rc in zip(routes, costs, strict=True):
+            stops = [0, *route, 0]
+            hits = [cut_hits(route, tri, {*tri, *mem}) for tri, mem in zip(cuts, memories,
+                                                                           strict=True)]
+            forgot += sum(h < sum(route.count(j) for j in tri) // 2
+                          for h, tri in zip(hits, cuts, strict=True))
+            assert rc == pytest.approx(inst.fixed_cost + sum(
+                carc[a, b] for a, b in itertools.pairwise(stops)) + float(np.dot(hits, pen)))
+    assert forgot  # some route's count was cut short by a memory: the rule was exercised
+
+
+def test_a_cut_s_coefficient_forgets_out_of_its_memory():
+    """cut_hits: every second visit to the triplet, counted afresh after a task out of the
+    memory; the least memory (cut_memory) keeps each given route's full coefficient."""
+    tri = (1, 2, 3)
+    assert cut_hits((1, 4, 2, 5, 3, 1), tri, set(range(1, 6))) == 2  # floor(4 / 2)
+    assert cut_hits((1, 4, 2), tri, {1, 2, 3}) == 0  # 4 is forgotten between the visits
+    assert cut_hits((1, 4, 2), tri, {1, 2, 3, 4}) == 1
+    assert cut_hits((1, 2, 6, 3), tri, {1, 2, 3}) == 1  # the third visit is alone
+    routes = [(1, 4, 2, 7, 3), (5, 3, 6, 8, 1)]
+    memory = cut_memory(routes, tri)
+    assert memory == {1, 2, 3, 4, 6, 8}
+    assert [cut_hits(r, tri, memory) for r in routes] == [1, 1]
+
+
+def test_dropping_slack_cuts_keeps_the_lp_s_value():
+    """The cuts slack in the LP (basic, zero dual) go; the LP's value is the same after, and
+    the rows left keep their cuts' coefficients (re-solved from scratch: the same value)."""
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=12, robots=12,
+                             battery=40, seed=1)
+    tree = tree_of(inst)
+    m = tree.master
+    res = tree.solve_node(Node(-math.inf, 0, NodeRows((1, 12))), None)
+    assert res.converged and res.x is not None
+    every = set(range(1, 13))
+    for tri in itertools.islice(itertools.combinations(range(1, 13), 3), 0, 220, 11):
+        m.add_cut(tri, every)
+    assert m.solve(None)
+    z, x, _ = m.values()
+    xr = m.route_x(x)
+
+    def activity(tri: tuple[int, int, int]) -> float:
+        return sum(cut_hits(r, tri, every) * v for r, v in zip(m.routes, xr, strict=True))
+
+    # a row below its bound has its slack basic (a nonbasic slack is at the bound)
+    slack = {tri for tri in m.cuts if activity(tri) < 1 - 1e-7}
+    assert slack
+    m.drop_inactive_cuts()
+    assert not slack & set(m.cuts)
+    assert m.solve(None) and m.values()[0] == pytest.approx(z)
+    m.h.clearSolver()
+    assert m.solve(None) and m.values()[0] == pytest.approx(z)
+    assert m.h.getNumRow() == m.n_rows
+    xr = m.route_x(m.values()[1])
+    rows = np.asarray(m.h.getSolution().row_value)
+    for tri, row in zip(m.cuts, m.cut_rows, strict=True):  # each row still its cut's
+        assert rows[row] == pytest.approx(activity(tri))
 
 
 def test_a_labelling_past_its_work_budget_stops_and_says_it_is_not_complete():
@@ -243,9 +325,13 @@ def test_edge_bounds_are_below_every_route_through_the_edge():
     assert tight  # the bound is not vacuous: some edges' bounds are their cheapest route
 
 
-def test_arc_elimination_keeps_the_optimum_and_removes_edges():
+def test_arc_elimination_keeps_the_optimum_and_removes_edges(monkeypatch):
     """With an incumbent just above the routing optimum, the nodes remove edges from the
-    pricing graph, and the tree still finds and proves the optimum."""
+    pricing graph, and the tree still finds and proves the optimum (without cuts, which
+    close this instance at the root before any edge goes)."""
+    import mrta.exact.branching as br
+
+    monkeypatch.setattr(br, "MAX_CUTS", 0)
     inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=10, robots=10,
                              battery=36, seed=2)
     optimum = routing_optimum(inst).cost
