@@ -144,6 +144,7 @@ class RoutingTree:
         # routes that join the columns once the root's column generation has ended (the
         # driver's: its incumbent's, which as first columns would stall the root's LP)
         self.after_root: list[tuple[int, ...]] = []
+        self.separating = True  # cuts are separated (until a pricing is too slow with them)
         self.pseudo: dict[Edge, PseudoCost] = {}  # reliability branching's, per edge probed
         self.stats: dict[str, Any] = {"cg_iterations": 0, "exact_pricings": 0, "nodes": 0,
                                       "labels": 0, "work": 0, "pricing_s": 0.0, "lp_s": 0.0,
@@ -283,6 +284,13 @@ class RoutingTree:
                 self.stats["pricing_s"] += now() - t0
                 if not new:
                     pruned = self.closes(bound)
+                    if not complete and not pruned and m.cuts:
+                        # cut short with cuts in the labels: without them it is faster (the
+                        # LP a weaker relaxation from here on, every bound so far still holds)
+                        self.stats["cuts_given_up"] = (self.stats.get("cuts_given_up", 0)
+                                                       + m.drop_cuts())
+                        self.separating = False  # and no more of them
+                        continue
                     if (not complete and not pruned and retries < MAX_RETRIES
                             and deadline.at is not None and deadline.left() > 0.1):
                         # cut short by its budget, which half the time left set: again with
@@ -417,7 +425,7 @@ class RoutingTree:
             if res.pruned or res.bound > self.dearest + tol(self.dearest):
                 continue  # nothing cheaper than the incumbent here, or no routing at all
             if (res.converged and res.x is not None and not fleet_only
-                    and len(self.master.cuts) < MAX_CUTS
+                    and self.separating and len(self.master.cuts) < MAX_CUTS
                     and self.n <= SEPARATE_MAX_TASKS and node.depth <= CUT_DEPTH
                     and cut_rounds.get(node.seq, 0) < CUT_ROUNDS
                     and (deadline.at is None or node.seq not in cut_rounds

@@ -272,7 +272,13 @@ class RouteMaster:
         status = self.h.getBasis().row_status
         duals = np.asarray(self.h.getSolution().row_dual)
         basic = highspy.HighsBasisStatus.kBasic
-        keep = [not (status[row] == basic and abs(duals[row]) < 1e-9) for row in self.cut_rows]
+        return self.drop_cuts([not (status[row] == basic and abs(duals[row]) < 1e-9)
+                               for row in self.cut_rows])
+
+    def drop_cuts(self, keep: Sequence[bool] | None = None) -> int:
+        """Delete the cuts not in ``keep`` (a flag per cut; None: every cut). The LP stays a
+        relaxation: its value can only fall. Returns how many went."""
+        keep = [False] * len(self.cuts) if keep is None else list(keep)
         rows = np.array(sorted(r for r, k in zip(self.cut_rows, keep, strict=True) if not k),
                         dtype=np.int32)
         if not len(rows):

@@ -505,6 +505,29 @@ def test_subset_row_cuts_keep_the_routing_optimum(seed, monkeypatch):
     assert finished and bound == pytest.approx(routing_optimum(inst).cost)
 
 
+def test_an_exact_pricing_cut_short_with_cuts_gives_them_up(monkeypatch):
+    """Where an exact pricing with cuts in its labels stops short (here: always, as if its
+    budget ran out), the cuts go and no more are separated; the tree still proves the
+    routing optimum without them."""
+    import mrta.exact.branching as br
+
+    monkeypatch.setattr(br, "MAX_CUTS", 20)
+    inst = generate_instance(size=(10, 10), blocked_ratio=0.1, tasks=12, robots=12,
+                             battery=40, seed=1)
+    tree = tree_of(inst)
+    price = tree.pricer.price
+
+    def short(*args: Any, **kw: Any) -> Any:
+        if tree.pricer.cut_pen.size and not kw["relaxed"]:
+            return [], [], -math.inf, False
+        return price(*args, **kw)
+
+    monkeypatch.setattr(tree.pricer, "price", short)
+    bound, finished, _ = run_routing(tree)
+    assert tree.stats["cuts_given_up"] > 0 and not tree.master.cuts and not tree.separating
+    assert finished and bound == pytest.approx(routing_optimum(inst).cost)
+
+
 @pytest.mark.parametrize(("seed", "robots", "least"), [(1, 30, 0), (2, 30, 0), (1, 6, 4),
                                                       (2, 6, 4)])
 def test_smoothed_pricing_converges_to_the_same_root_lp(monkeypatch, seed, robots, least):
