@@ -42,10 +42,12 @@ WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see 
 # CUT_TIME_SHARE of the time left; before each round the cuts slack in the root's LP are
 # dropped. bound_only on random-32-32-20 with 100 tasks (120 s, robots = tasks) proved 958 /
 # 1048 / 1058 on seeds 1 / 2 / 3 against 952 / 1046 / 1056 without cuts (root LP 904.9 -> 917
-# on seed 1); exact proved random 60 tasks (8 robots, seed 1) in 98.8 s (112.9 s without) and
-# warehouse 40 tasks seed 3 in 108.8 s (101.7 s). With every task in each cut's memory (the
+# on seed 1; one run of seed 1 in 5 gave up its cuts early and proved 952); exact proved
+# random 60 tasks (8 robots, seed 1) in 98.8 s (112.9 s without) and warehouse 40 tasks seed 3
+# in 108.8 s (101.7 s). With every task in each cut's memory (the
 # cuts of Jepsen et al.) a round's pricing took up to 166 s at 100 tasks.
 MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 63, 8, 12, 0
+# An exact pricing cut short with cuts in its labels gives every cut up (see solve_node).
 CUT_TIME_SHARE = 0.1  # a node's round of cuts after its first only if its last solve took at
 # most this share of the time left (each round's cuts slow the pricing of every node after it)
 SEPARATE_MAX_TASKS = 150  # triplet enumeration
