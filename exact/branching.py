@@ -47,7 +47,8 @@ WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see 
 # in 108.8 s (101.7 s). With every task in each cut's memory (the
 # cuts of Jepsen et al.) a round's pricing took up to 166 s at 100 tasks.
 MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 63, 8, 12, 0
-# An exact pricing cut short with cuts in its labels gives every cut up (see solve_node).
+# An exact pricing cut short with cuts in its labels gives up the half of them with the
+# largest penalties, and no more are separated (see solve_node).
 CUT_TIME_SHARE = 0.1  # a node's round of cuts after its first only if its last solve took at
 # most this share of the time left (each round's cuts slow the pricing of every node after it)
 SEPARATE_MAX_TASKS = 150  # triplet enumeration
@@ -287,10 +288,14 @@ class RoutingTree:
                 if not new:
                     pruned = self.closes(bound)
                     if not complete and not pruned and m.cuts:
-                        # cut short with cuts in the labels: without them it is faster (the
-                        # LP a weaker relaxation from here on, every bound so far still holds)
+                        # cut short with cuts in the labels: the half with the largest
+                        # penalties go, the pricing is faster without them (the LP a weaker
+                        # relaxation from here on, every bound so far still holds)
+                        dear = np.argsort(-pr.cut_pen)[: (len(m.cuts) + 1) // 2]
+                        keep = np.ones(len(m.cuts), dtype=bool)
+                        keep[dear] = False
                         self.stats["cuts_given_up"] = (self.stats.get("cuts_given_up", 0)
-                                                       + m.drop_cuts())
+                                                       + m.drop_cuts(keep.tolist()))
                         self.separating = False  # and no more of them
                         continue
                     if (not complete and not pruned and retries < MAX_RETRIES

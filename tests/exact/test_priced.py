@@ -507,8 +507,8 @@ def test_subset_row_cuts_keep_the_routing_optimum(seed, monkeypatch):
 
 def test_an_exact_pricing_cut_short_with_cuts_gives_them_up(monkeypatch):
     """Where an exact pricing with cuts in its labels stops short (here: always, as if its
-    budget ran out), the cuts go and no more are separated; the tree still proves the
-    routing optimum without them."""
+    budget ran out), half the cuts go each time, the dearest first, and no more are
+    separated; the tree still proves the routing optimum without them."""
     import mrta.exact.branching as br
 
     monkeypatch.setattr(br, "MAX_CUTS", 20)
