@@ -42,10 +42,10 @@ WORK_RATE = 20_000_000.0  # labelling work a second before any is measured (see 
 # CUT_TIME_SHARE of the time left; before each round the cuts slack in the root's LP are
 # dropped. bound_only on random-32-32-20 with 100 tasks (120 s, robots = tasks) proved 958 /
 # 1048 / 1058 on seeds 1 / 2 / 3 against 952 / 1046 / 1056 without cuts (root LP 904.9 -> 917
-# on seed 1; one run of seed 1 in 5 gave up its cuts early and proved 952); exact proved
-# random 60 tasks (8 robots, seed 1) in 98.8 s (112.9 s without) and warehouse 40 tasks seed 3
-# in 108.8 s (101.7 s). With every task in each cut's memory (the
-# cuts of Jepsen et al.) a round's pricing took up to 166 s at 100 tasks.
+# on seed 1; with every cut given up at once, one run of seed 1 in 5 proved 952; with half of
+# them, 960 and 958); exact proved random 60 tasks (8 robots, seed 1) in 98.8 s (112.9 s
+# without) and warehouse 40 tasks seed 3 in 108.8 s (101.7 s). With every task in each cut's
+# memory (the cuts of Jepsen et al.) a round's pricing took up to 166 s at 100 tasks.
 MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 63, 8, 12, 0
 # An exact pricing cut short with cuts in its labels gives up the half of them with the
 # largest penalties, and no more are separated (see solve_node).
