@@ -43,6 +43,13 @@ def route_edges(route: Sequence[int]) -> dict[Edge, int]:
     return out
 
 
+def renumbered(idx: Iterable[int], gone: np.ndarray) -> list[int]:
+    """Row or column numbers ``idx`` after HiGHS deleted the sorted numbers ``gone`` (it
+    numbers those left in order)."""
+    a = np.asarray(list(idx), dtype=np.int64)
+    return (a - np.searchsorted(gone, a)).tolist()
+
+
 def cut_hits(route: Sequence[int], tri: Collection[int], memory: Collection[int]) -> int:
     """A route's coefficient in the limited-memory subset-row cut on the task triplet ``tri``
     with ``memory`` (Pecin, Pessoa, Poggi and Uchoa 2017): along the route, each second visit to
@@ -224,18 +231,13 @@ class RouteMaster:
             return 0
         cols = np.sort(np.array([self.route_cols[k] for k in gone], dtype=np.int32))
         self.h.deleteCols(len(cols), cols)
-
-        def moved(idx: list[int]) -> list[int]:  # HiGHS numbers the columns left in order
-            a = np.asarray(idx, dtype=np.int64)
-            return (a - np.searchsorted(cols, a)).tolist()
-
         stay = np.setdiff1d(np.arange(m), gone)
         self.routes = [self.routes[k] for k in stay]
         self.cost = [self.cost[k] for k in stay]
         self.edges_of = [self.edges_of[k] for k in stay]
-        self.route_cols = moved([self.route_cols[k] for k in stay])
+        self.route_cols = renumbered([self.route_cols[k] for k in stay], cols)
         self.used = self.used[stay]
-        self.art_cols = moved(self.art_cols)
+        self.art_cols = renumbered(self.art_cols, cols)
         self.keys = dict(zip(self.routes, self.route_cols, strict=True))
         self.with_edge = {}
         for col, edges in zip(self.route_cols, self.edges_of, strict=True):
@@ -275,23 +277,20 @@ class RouteMaster:
         return self.drop_cuts([not (status[row] == basic and abs(duals[row]) < 1e-9)
                                for row in self.cut_rows])
 
-    def drop_cuts(self, keep: Sequence[bool] | None = None) -> int:
-        """Delete the cuts not in ``keep`` (a flag per cut; None: every cut). The LP stays a
-        relaxation: its value can only fall. Returns how many went."""
-        keep = [False] * len(self.cuts) if keep is None else list(keep)
+    def drop_cuts(self, keep: Sequence[bool]) -> int:
+        """Delete the cuts not in ``keep`` (a flag per cut). The LP stays a relaxation: its
+        value can only fall. Returns how many went."""
         rows = np.array(sorted(r for r, k in zip(self.cut_rows, keep, strict=True) if not k),
                         dtype=np.int32)
         if not len(rows):
             return 0
         self.h.deleteRows(len(rows), rows)
-
-        def moved(row: int) -> int:  # HiGHS numbers the rows left in order
-            return int(row - np.searchsorted(rows, row))
-
         self.cuts = [c for c, k in zip(self.cuts, keep, strict=True) if k]
         self.cut_memory = [c for c, k in zip(self.cut_memory, keep, strict=True) if k]
-        self.cut_rows = [moved(r) for r, k in zip(self.cut_rows, keep, strict=True) if k]
-        self.edge_row = {e: moved(r) for e, r in self.edge_row.items()}
+        self.cut_rows = renumbered((r for r, k in zip(self.cut_rows, keep, strict=True) if k),
+                                   rows)
+        self.edge_row = dict(zip(self.edge_row, renumbered(self.edge_row.values(), rows),
+                                 strict=True))
         self.n_rows -= len(rows)
         return len(rows)
 
