@@ -51,7 +51,11 @@ MAX_CUTS, CUTS_PER_ROUND, CUT_ROUNDS, CUT_DEPTH = 63, 8, 12, 0
 # largest penalties, and no more are separated (see solve_node).
 CUT_TIME_SHARE = 0.1  # a node's round of cuts after its first only if its last solve took at
 # most this share of the time left (each round's cuts slow the pricing of every node after it)
-SEPARATE_MAX_TASKS = 150  # triplet enumeration
+# triplet enumeration up to this many tasks (1.3 million triplets at 200). bound_only on
+# random-32-32-20 with 200 tasks (120 s, robots = tasks): 1552 / 1558 with cuts on seeds
+# 1 / 2, against 1550 (three benchmark runs) / 1556 without; at 200 tasks on
+# warehouse-10-20-10-2-1 and Berlin_1_256 the root does not converge in 120 s: no cuts there
+SEPARATE_MAX_TASKS = 250
 STRONG = 8  # edges whose children are looked at before branching, at most
 RELIABLE = 2  # probes of an edge after which its pseudo-costs score it
 LOOKAHEAD = 4  # probes in a row that find no better edge end the look ahead
