@@ -2,6 +2,7 @@
 
     python benchmarks/exact_decomposition.py [--tasks 8,10,12,14,16] [--time-limit 60]
         [--parts small,large,bounds] [--parts scale] [--parts proofs --seeds 1,2,3]
+        [--parts long-proof --seeds 1]
         [--strategy subset|branch-and-price]
 
 small: random-32-32-10, room-32-32-4, maze-32-32-2 and warehouse-10-20-10-2-1 with 8 to 16
@@ -23,6 +24,8 @@ the subset master up to 16 tasks only); without it, ``exact.solve`` chooses.
 proofs (not in the default parts): issue 22's proof targets on every --seeds (default 1,2,3),
 120 s each: warehouse-10-20-10-2-1 with waits, battery 300, 30 tasks with 6 robots and 40 with
 8; random-32-32-20, battery 120, 60 tasks with 8 robots; then how many were proven.
+long-proof (not in the default parts): issue 22's 600 s target, 100 tasks on random-32-32-20
+(battery 120, 8 robots) on every --seeds, in the proofs table.
 
 best-known (not in the default parts): the bounds part's instances solved by hga (its
 patience unbounded, so it searches to the limit) and PyVRP (if the peers extra is there) with
@@ -80,6 +83,7 @@ BEST_COLUMNS = ["label", "tasks", "instance_hash", "cost", "method", "seed", "ti
 PROOFS = [("warehouse-10-20-10-2-1.map", 30, 300, True, 120.0, 6),
           ("warehouse-10-20-10-2-1.map", 40, 300, True, 120.0, 8),
           ("random-32-32-20.map", 60, 120, False, 120.0, 8)]
+LONG_PROOFS = [("random-32-32-20.map", 100, 120, False, 600.0, 8)]  # issue 22's 600 s target
 
 
 def run(name: str, n: int, battery: int, wait: bool, limit: float, seed: int,
@@ -312,8 +316,10 @@ def main() -> None:
                 ratios.append((f"{name.removesuffix('.map')} {n} tasks", sol.bound / best, best,
                                source))
     proofs = []
-    if "proofs" in parts:
-        for name, n, battery, wait, limit, fleet in PROOFS:
+    targets = (PROOFS if "proofs" in parts else []) + (LONG_PROOFS if "long-proof" in parts
+                                                       else [])
+    if targets:
+        for name, n, battery, wait, limit, fleet in targets:
             for seed in (int(x) for x in args.seeds.split(",")):
                 row, sol, seconds = run(name, n, battery, wait, limit, seed,
                                         strategy=args.strategy, robots=fleet)
