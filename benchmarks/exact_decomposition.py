@@ -59,6 +59,7 @@ from _common import ROOT, print_table, shared_map
 import mrta
 from mrta import exact
 from mrta.exact.driver import STRATEGIES, solve_with
+from mrta.files import atomic_open
 from mrta.paths.routing_bound import MAX_TASKS
 from mrta.solution import read_solution, tol
 from mrta.study.generate import generate_instance
@@ -135,10 +136,12 @@ def read_best_known(folder: Path) -> dict[str, dict[str, str]]:
         return {row["label"]: row for row in csv.DictReader(f)}
 
 
-def stored_best(folder: Path, label: str, inst: mrta.Instance) -> tuple[float, str] | None:
-    """The stored best known plan of ``label``: (its cost, who found it), validated on ``inst``;
-    None where there is none or it was made for another instance (a warning)."""
-    row = read_best_known(folder).get(label)
+def stored_best(folder: Path, table: dict[str, dict[str, str]], label: str,
+                inst: mrta.Instance) -> tuple[float, str] | None:
+    """The stored best known plan of ``label`` (``table``: :func:`read_best_known` of
+    ``folder``): (its cost, who found it), validated on ``inst``; None where there is none or
+    it was made for another instance (a warning)."""
+    row = table.get(label)
     if row is None:
         return None
     if row["instance_hash"] != inst.content_hash():
@@ -208,13 +211,11 @@ def improve_best_known(folder: Path, instances: list[tuple[str, int, mrta.Instan
 
 
 def write_best_known(folder: Path, table: dict[str, dict[str, str]]) -> None:
-    tmp = folder / "best-known.csv.tmp"
-    with tmp.open("w", newline="") as f:
+    with atomic_open(folder / "best-known.csv", newline="") as f:
         w = csv.DictWriter(f, fieldnames=BEST_COLUMNS, lineterminator="\n")
         w.writeheader()
         for label in sorted(table):
             w.writerow(table[label])
-    tmp.replace(folder / "best-known.csv")
 
 
 def peer_cost(inst: mrta.Instance) -> float | None:
@@ -297,17 +298,21 @@ def main() -> None:
         rows.append(row)
         if sol.status == mrta.Status.OPTIMAL and seconds <= limit:
             largest[name] = max(largest.get(name, 0), n)
+    bound_set = (bound_instances(args.bound_maps, args.seed)
+                 if parts & {"best-known", "bounds"} else [])
     if "best-known" in parts:
-        improve_best_known(args.best_known, bound_instances(args.bound_maps, args.seed),
+        improve_best_known(args.best_known, bound_set,
                            args.seed, args.best_limit, [int(x) for x in args.best_seeds.split(",")],
                            args.best_methods.split(","))
     if "bounds" in parts:
-        for name, n, inst in bound_instances(args.bound_maps, args.seed):
+        stored_table = read_best_known(args.best_known)
+        for name, n, inst in bound_set:
             row, sol, _ = run(name, n, inst.battery, inst.allow_wait, BOUND_LIMIT, args.seed,
                               bound_only=True, strategy=args.strategy, inst=inst)
             rows.append(row)
             known = {"exact's plan": sol.objective, "PyVRP's in 30 s": peer_cost(inst)}
-            stored = stored_best(args.best_known, label_of(name, n, args.seed), inst)
+            stored = stored_best(args.best_known, stored_table, label_of(name, n, args.seed),
+                                 inst)
             if stored is not None:
                 known[f"stored {stored[1]}"] = stored[0]
             source, best = min(((k, c) for k, c in known.items() if c is not None),
