@@ -18,9 +18,14 @@ wall time, the gap to exact's lower bound, and ``over_relaxation``: cost / relax
 where the relaxation is the routing cost (fixed + distance, the collisions' penalty taken off)
 of the pyvrp method's plan in penalty mode at the same budget (its own row, ``pyvrp-relaxation``;
 ``--no-relaxation`` leaves it out): issue 21's yardstick, "the best collision-free-relaxation
-routing that PyVRP finds at the same budget". The bound is ``exact`` with ``bound_only``
-(branch-and-price on the collision-free routing relaxation, which bounds every plan in both
-modes) at the same budget; ``--no-bound`` leaves it out.
+routing that PyVRP finds at the same budget". ``routing`` and ``routing_robots`` are the
+routing the plan was made from, before the loosening (:mod:`mrta.paths.loosen`) moved tasks
+off the robots its paths left in a collision (fixed + distance along shortest legs; the
+method's ``stats["routing_cost"]`` and ``stats["routing_robots"]``): cost over routing is what
+the paths and the loosening cost, routing over the relaxation what the departure slack cost.
+The bound is ``exact`` with ``bound_only`` (branch-and-price on the collision-free routing
+relaxation, which bounds every plan in both modes) at the same budget; ``--no-bound`` leaves
+it out.
 
 It prints one table per case and writes the rows to ``--out``/forbid.csv and the printed tables
 to table.txt beside it. The maps are read from ../shared/maps.
@@ -54,7 +59,8 @@ PROOFS = [("room-32-32-4", 8, 120, False), ("room-32-32-4", 24, 120, False),
 
 CASES = "warehouse-10-20-10-2-1:200,warehouse-10-20-10-2-1:400,warehouse-20-40-10-2-2:1000"
 COLUMNS = ["map", "tasks", "instance_seed", "budget", "method", "status", "cost", "collisions",
-           "robots", "first_free_s", "wall_s", "bound", "gap", "relaxation", "over_relaxation"]
+           "robots", "first_free_s", "wall_s", "bound", "gap", "relaxation", "over_relaxation",
+           "routing", "routing_robots"]
 RELAXATION = "pyvrp-relaxation"  # the row of the pyvrp method's routing in penalty mode
 
 
@@ -87,7 +93,8 @@ def run(method: str, inst: mrta.Instance, budget: float, **options: Any) -> dict
             "collisions": report.collisions if report else None,
             "robots": report.robots_used if report else None,
             "first_free_s": first[0] if first else None, "wall_s": wall, "bound": sol.bound,
-            "message": sol.stats.get("message")}
+            "message": sol.stats.get("message"), "routing": sol.stats.get("routing_cost"),
+            "routing_robots": sol.stats.get("routing_robots")}
 
 
 def proofs(seeds: list[int], limit: float, out: Path) -> None:
@@ -189,9 +196,10 @@ def main() -> None:
                   f"{inst.robots} robots, battery {inst.battery}, budget {budget:g} s, exact "
                   f"bound {bound})")
             print_table(["method", "status", "cost", "robots", "collisions", "first_free_s",
-                         "wall_s", "gap", "over_relaxation"],
+                         "wall_s", "gap", "over_relaxation", "routing", "routing_robots"],
                         [[r["method"], r["status"], r["cost"], r["robots"], r["collisions"],
-                          r["first_free_s"], r["wall_s"], r["gap"], r["over_relaxation"]]
+                          r["first_free_s"], r["wall_s"], r["gap"], r["over_relaxation"],
+                          r["routing"], r["routing_robots"]]
                          for r in case_rows])
         sys.stdout.write(buf.getvalue())
         printed.write(buf.getvalue())

@@ -41,7 +41,7 @@ from mrta.heuristics.local_search import LocalSearch
 from mrta.heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
 from mrta.paths.plans import loosened_solution, planned_solution
-from mrta.paths.routes import PathBook, Routes, optimal_split
+from mrta.paths.routes import PathBook, Routes, optimal_split, routing_cost
 from mrta.progress import OnProgress, Progress
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
@@ -192,7 +192,10 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     a better routing (default :func:`mrta.heuristics.ils.default_patience`). ``overrides`` change
     fields of the :class:`GAParams` (the method's options); ``on_progress`` hears of every
     generation, then of the local search's better routings (one step each), and the
-    solution's ``history`` has a (best, mean) entry for each of them alike.
+    solution's ``history`` has a (best, mean) entry for each of them alike. Its
+    ``stats["routing_cost"]`` and ``stats["routing_robots"]`` are the routing the plan was made
+    from (fixed + distance along shortest legs), before the loosening that forbid mode may do
+    (:mod:`mrta.paths.loosen`).
     """
     budget = Budget.starting_now(time_limit)
     if stagger is None:
@@ -216,6 +219,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     found = [result.best, *result.population]
     book = evaluate.paper.book
     early: tuple[float, Routes, list[list[int]]] | None = None
+    made_from: Routes = []  # the routing the best plan was made from (before any loosening)
     unsettled: list[Routes] = []  # the early plan's loosened routes, where it ran out of time
     if instance.forbid and result.best.feasible:
         # the GA's best made collision-free at once: the first plan comes early (and stays the
@@ -225,6 +229,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         if got is not None:
             sol = got[0]
             early = _planned(sol, got[1])
+            made_from = [list(r) for r in result.best.routes]
             if on_progress is not None:
                 on_progress(Progress(result.generations, early[0], robots=sol.robots_used,
                                      collisions=0, plan=_plan_of(sol)))
@@ -278,6 +283,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         cost = float(plan.objective or 0)
         if best is None or cost < best[0] - 1e-9:
             best = _planned(plan, routes)
+            made_from = [list(r) for r in cand.routes]
             if instance.forbid and on_progress is not None:
                 # the first plan of this mode: its paths, not its legs, are collision-free
                 on_progress(Progress(result.generations, cost, robots=plan.robots_used,
@@ -285,6 +291,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     if best is None and instance.forbid and pool:
         best = _with_more_slack(instance, [list(r) for r in pool[0].routes], stagger, rng, book,
                                 end)
+        made_from = [] if best is None else best[1]
     if best is None:
         sol = to_solution(instance, "hga", seed, [], [], result, budget.elapsed(),
                           feasible=False)
@@ -293,8 +300,11 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
                                     "tried kept a collision within the batteries")
         return sol
     _, routes, paths = best
+    made_from = [r for r in made_from if r]
     return to_solution(instance, "hga", seed, routes, paths, result, budget.elapsed(),
-                       True, candidates=len(pool), planned=planned)
+                       True, candidates=len(pool), planned=planned,
+                       routing_cost=routing_cost(instance, made_from),
+                       routing_robots=len(made_from))
 
 
 def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.random.Generator,

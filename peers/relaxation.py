@@ -218,6 +218,7 @@ def _route_and_plan(instance: Instance, method: str, seed: int, budget: Budget,
         return Solution(instance.name, method, Status.NO_SOLUTION, seed=seed,
                         runtime_s=budget.elapsed(), stats=stats)
     routes = [list(r) for r in routing.routes if r]
+    stats["routing_robots"] = len(routes)
     served = sorted(j for r in routes for j in r)
     if served != list(range(1, instance.n_tasks + 1)) or len(routes) > instance.robots:
         raise RuntimeError(f"internal: {method} returned routes that do not serve every task "
