@@ -262,6 +262,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     best = early
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
+    local_failed = False  # the local search's routing was not made collision-free
     # the paths must end in time too: the planner stops re-planning at this deadline, leaving
     # a little of the budget for checking the plan
     end = budget.share(PLANNING_END)
@@ -279,6 +280,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         last = now() - started
         if plan is None:  # forbid: these paths could not be made collision-free
+            local_failed = local_failed or cand is local
             continue
         cost = float(plan.objective or 0)
         if best is None or cost < best[0] - 1e-9:
@@ -288,10 +290,14 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
                 # the first plan of this mode: its paths, not its legs, are collision-free
                 on_progress(Progress(result.generations, cost, robots=plan.robots_used,
                                      collisions=0, plan=_plan_of(plan)))
-    if best is None and instance.forbid and pool:
-        best = _with_more_slack(instance, [list(r) for r in pool[0].routes], stagger, rng, book,
+    if instance.forbid and pool and (best is None or local_failed):
+        # no plan, or only one of a worse routing than the local search's (the early plan):
+        # the best routing again with more slack, the cheaper plan kept
+        start = local if local_failed and local is not None else pool[0]
+        more = _with_more_slack(instance, [list(r) for r in start.routes], stagger, rng, book,
                                 end)
-        made_from = [] if best is None else best[1]
+        if more is not None and (best is None or more[0] < best[0] - 1e-9):
+            best, made_from = more, more[1]
     if best is None:
         sol = to_solution(instance, "hga", seed, [], [], result, budget.elapsed(),
                           feasible=False)
@@ -309,7 +315,8 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
 
 def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.random.Generator,
                      book: PathBook, end: Deadline) -> tuple[float, Routes, list[list[int]]] | None:
-    """Forbid mode, when no candidate's paths could be made collision-free: the routing
+    """Forbid mode, when no candidate's paths could be made collision-free, or the local
+    search's routing's could not (the plan at hand is then the GA's early one): the routing
     searched again with more departure slack (the staircase's W halved each time, down to one
     robot a step), then planned, until a plan is collision-free or ``end`` comes. This is the
     loop of LNS-PBS-style planners that hands what could not be settled back to the

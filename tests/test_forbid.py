@@ -197,3 +197,37 @@ def test_the_heuristics_under_forbid_return_a_collision_free_plan_or_none(name, 
         assert "collision" in sol.stats.get("message", "")
         if method == "hga":
             assert best == float("inf")
+
+
+def test_hga_gives_its_local_search_routing_more_slack_when_it_cannot_be_loosened(
+        paper, monkeypatch):
+    """Under forbid, hga's early plan (the GA's best made collision-free at once) is not the
+    end when the local search's routing cannot be loosened into a plan: that routing is
+    searched again with more departure slack, and the cheaper plan is kept (a full run at 200
+    and 1000 tasks once ended on the early plan, reports/forbid/README.md)."""
+    from mrta.heuristics import hga
+
+    inst = forbidding(paper)
+    real_loosen, real_more = hga.loosened_solution, hga._with_more_slack
+    loosened: list[list[list[int]]] = []
+    slack: list[list[list[int]]] = []
+
+    def loosen_once(inst_, routes, *args, **kwargs):  # the early plan only; then no plan
+        loosened.append([list(r) for r in routes])
+        return real_loosen(inst_, routes, *args, **kwargs) if len(loosened) == 1 else None
+
+    def more_slack(inst_, routes, *args):
+        slack.append([list(r) for r in routes])
+        return real_more(inst_, routes, *args)
+
+    monkeypatch.setattr(hga, "loosened_solution", loosen_once)
+    monkeypatch.setattr(hga, "_with_more_slack", more_slack)
+    sol = hga.solve(inst, seed=1, generations=5)
+    assert len(loosened) >= 2  # the early plan, then the local search's routing
+    assert slack == [loosened[1]]  # that routing, given more slack
+    report = mrta.validate(inst, sol)
+    assert sol.status == mrta.Status.FEASIBLE and report.feasible and report.collisions == 0
+    assert sol.objective == pytest.approx(report.cost)
+    # never dearer than the early plan it started from
+    early = real_loosen(inst, loosened[0], "hga")
+    assert early is not None and sol.objective <= early[0].objective + 1e-9
