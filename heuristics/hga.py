@@ -28,6 +28,7 @@ collision-aware path planning.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -279,10 +280,15 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             plan = planned_solution(instance, routes, "hga", book, deadline=end)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         last = now() - started
+        cost = math.inf if plan is None else float(plan.objective or 0)
+        if instance.forbid and cand is local and best is not None and cost >= best[0] - 1e-9:
+            # the local search's routing gave no plan, or one the loosening made dearer than
+            # the early plan: it gets more slack at once (the other candidates are the GA's
+            # routings, dearer, and rarely collision-free without loosening)
+            local_failed = True
+            break
         if plan is None:  # forbid: these paths could not be made collision-free
-            local_failed = local_failed or cand is local
             continue
-        cost = float(plan.objective or 0)
         if best is None or cost < best[0] - 1e-9:
             best = _planned(plan, routes)
             made_from = [list(r) for r in cand.routes]
