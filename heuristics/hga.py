@@ -263,7 +263,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     best = early
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
-    local_failed = False  # the local search's routing was not made collision-free
+    local_failed = False  # the local search's routing gave no plan, or a dearer one
     # the paths must end in time too: the planner stops re-planning at this deadline, leaving
     # a little of the budget for checking the plan
     end = budget.share(PLANNING_END)
@@ -322,7 +322,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
 def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.random.Generator,
                      book: PathBook, end: Deadline) -> tuple[float, Routes, list[list[int]]] | None:
     """Forbid mode, when no candidate's paths could be made collision-free, or the local
-    search's routing's could not (the plan at hand is then the GA's early one): the routing
+    search's routing gave no plan or one dearer than the GA's early plan: the routing
     searched again with more departure slack (the staircase's W halved each time, down to one
     robot a step), then planned, until a plan is collision-free or ``end`` comes. This is the
     loop of LNS-PBS-style planners that hands what could not be settled back to the
