@@ -75,6 +75,8 @@ FORBID_STAGGER = 2
 # When no candidate's paths can be made collision-free, the best routing is searched again
 # with more slack, W halved each time (down to 1), for this share of the time left each.
 RESLACK_SHARE = 0.25
+# a planned routing: (cost, routes, paths, the routing it was made from before any loosening)
+Planned = tuple[float, Routes, list[list[int]], Routes]
 
 
 def hga_params() -> GAParams:
@@ -219,8 +221,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     result = search.run(stop, report, deadline=ga_deadline, starts=[nearest_tour(instance)])
     found = [result.best, *result.population]
     book = evaluate.paper.book
-    early: tuple[float, Routes, list[list[int]]] | None = None
-    made_from: Routes = []  # the routing the best plan was made from (before any loosening)
+    early: Planned | None = None
     unsettled: list[Routes] = []  # the early plan's loosened routes, where it ran out of time
     if instance.forbid and result.best.feasible:
         # the GA's best made collision-free at once: the first plan comes early (and stays the
@@ -229,8 +230,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
                                 deadline=deadline, last=unsettled)
         if got is not None:
             sol = got[0]
-            early = _planned(sol, got[1])
-            made_from = [list(r) for r in result.best.routes]
+            early = _planned(sol, got[1], result.best.routes)
             if on_progress is not None:
                 on_progress(Progress(result.generations, early[0], robots=sol.robots_used,
                                      collisions=0, plan=_plan_of(sol)))
@@ -263,7 +263,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     best = early
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
-    local_failed = False  # the local search's routing gave no plan, or a dearer one
+    retry: Individual | None = None  # the local search's, where it gave no plan or a dearer one
     # the paths must end in time too: the planner stops re-planning at this deadline, leaving
     # a little of the budget for checking the plan
     end = budget.share(PLANNING_END)
@@ -285,25 +285,24 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             # the local search's routing gave no plan, or one the loosening made dearer than
             # the early plan: it gets more slack at once (the other candidates are the GA's
             # routings, dearer, and rarely collision-free without loosening)
-            local_failed = True
+            retry = cand
             break
         if plan is None:  # forbid: these paths could not be made collision-free
             continue
         if best is None or cost < best[0] - 1e-9:
-            best = _planned(plan, routes)
-            made_from = [list(r) for r in cand.routes]
+            best = _planned(plan, routes, cand.routes)
             if instance.forbid and on_progress is not None:
                 # the first plan of this mode: its paths, not its legs, are collision-free
                 on_progress(Progress(result.generations, cost, robots=plan.robots_used,
                                      collisions=0, plan=_plan_of(plan)))
-    if instance.forbid and pool and (best is None or local_failed):
+    if instance.forbid and pool and (best is None or retry is not None):
         # no plan, or only one of a worse routing than the local search's (the early plan):
         # the best routing again with more slack, the cheaper plan kept
-        start = local if local_failed and local is not None else pool[0]
+        start = retry if retry is not None else pool[0]
         more = _with_more_slack(instance, [list(r) for r in start.routes], stagger, rng, book,
                                 end)
         if more is not None and (best is None or more[0] < best[0] - 1e-9):
-            best, made_from = more, more[1]
+            best = more
     if best is None:
         sol = to_solution(instance, "hga", seed, [], [], result, budget.elapsed(),
                           feasible=False)
@@ -311,16 +310,15 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             sol.stats["message"] = ("no collision-free plan found: the paths of every routing "
                                     "tried kept a collision within the batteries")
         return sol
-    _, routes, paths = best
-    made_from = [r for r in made_from if r]
+    _, routes, paths, source = best
     return to_solution(instance, "hga", seed, routes, paths, result, budget.elapsed(),
                        True, candidates=len(pool), planned=planned,
-                       routing_cost=routing_cost(instance, made_from),
-                       routing_robots=len(made_from))
+                       routing_cost=routing_cost(instance, source),
+                       routing_robots=sum(1 for r in source if r))
 
 
 def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.random.Generator,
-                     book: PathBook, end: Deadline) -> tuple[float, Routes, list[list[int]]] | None:
+                     book: PathBook, end: Deadline) -> Planned | None:
     """Forbid mode, when no candidate's paths could be made collision-free, or the local
     search's routing gave no plan or one dearer than the GA's early plan: the routing
     searched again with more departure slack (the staircase's W halved each time, down to one
@@ -343,7 +341,10 @@ def _plan_of(sol: Solution) -> Callable[[], Solution]:
     return lambda: sol
 
 
-def _planned(sol: Solution, routes: Routes | tuple[tuple[int, ...], ...]
-             ) -> tuple[float, Routes, list[list[int]]]:
-    """(cost, routes, paths) of a planned routing."""
-    return float(sol.objective or 0), [list(r) for r in routes], [list(r.path) for r in sol.routes]
+def _planned(sol: Solution, routes: Routes | tuple[tuple[int, ...], ...],
+             source: Routes | tuple[tuple[int, ...], ...] | None = None) -> Planned:
+    """(cost, routes, paths, source) of a planned routing: ``source`` the routing it was made
+    from before any loosening (``routes`` where none)."""
+    made_from = routes if source is None else source
+    return (float(sol.objective or 0), [list(r) for r in routes],
+            [list(r.path) for r in sol.routes], [list(r) for r in made_from])
