@@ -42,7 +42,7 @@ from mrta.heuristics.local_search import LocalSearch
 from mrta.heuristics.search import GAParams, GeneticSearch, Individual
 from mrta.instance import Instance
 from mrta.paths.plans import loosened_solution, planned_solution
-from mrta.paths.routes import PathBook, Routes, optimal_split, routing_cost
+from mrta.paths.routes import PathBook, Routes, optimal_split, route_time, routing_cost
 from mrta.progress import OnProgress, Progress
 from mrta.solution import Solution
 from mrta.stop import MaxGenerations, NoImprovement, Stop
@@ -67,14 +67,22 @@ RESERVE_WEIGHT = 2.0
 
 
 # Under collisions.mode = "forbid" the routing leaves departure slack by default (the option
-# ``stagger`` = 2), since a route that ends on the battery cannot wait for another robot.
+# ``stagger`` = 3), since a route that ends on the battery cannot wait for another robot.
 # Measured on warehouse-10-20-10-2-1 with 200 tasks (seed 1, 20 s): without it the routes of 13
 # of 14 robots ended within 10 steps of the battery and their paths could not be made
-# collision-free; with W = 2 (routing 4% dearer) they were, in 7 s.
-FORBID_STAGGER = 2
-# When no candidate's paths can be made collision-free, the best routing is searched again
-# with more slack, W halved each time (down to 1), for this share of the time left each.
-RESLACK_SHARE = 0.25
+# collision-free; with W = 2 (routing 4% dearer) they were, in 7 s. W = 3 leaves less (its
+# depot, on an 8-connected grid, has three cells towards the shelves), and where its routing
+# cannot be made collision-free without a robot more, the routing gets more slack (below).
+# Measured with the retry (seed 1, 60 s, tuned there): at 200 tasks 8450-8472 in four runs
+# (W = 2: 8612-8702 in seven), with 15 robots against 14 in the relaxation; at 400 tasks the
+# local routing had 25 robots (14406-14564) against 26 at W = 2, and ended at 14440-15048 in
+# runs with the turning of mrta.paths.loosen, against 14916-15032 at W = 2; at W = 4 and W = 8
+# the routings (25 and 24 robots, 14414 and 13934) were loosened into 29 and 28 robots.
+FORBID_STAGGER = 3
+# Where the local search's routing gives no plan, or only a loosened one (a robot more, most
+# often), it is searched again with more slack, W = 3, 2, 1, each for this share of the time
+# left: at 0.25, 5 s at 400 tasks, too short to come back within the new staircase.
+RESLACK_SHARE = 0.5
 # a planned routing: (cost, routes, paths, the routing it was made from before any loosening)
 Planned = tuple[float, Routes, list[list[int]], Routes]
 
@@ -281,20 +289,21 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         last = now() - started
         cost = math.inf if plan is None else float(plan.objective or 0)
-        if instance.forbid and cand is local and best is not None and cost >= best[0] - 1e-9:
-            # the local search's routing gave no plan, or one the loosening made dearer than
-            # the early plan: it gets more slack at once (the other candidates are the GA's
-            # routings, dearer, and rarely collision-free without loosening)
-            retry = cand
-            break
-        if plan is None:  # forbid: these paths could not be made collision-free
-            continue
-        if best is None or cost < best[0] - 1e-9:
+        if plan is not None and (best is None or cost < best[0] - 1e-9):
             best = _planned(plan, routes, cand.routes)
             if instance.forbid and on_progress is not None:
                 # the first plan of this mode: its paths, not its legs, are collision-free
                 on_progress(Progress(result.generations, cost, robots=plan.robots_used,
                                      collisions=0, plan=_plan_of(plan)))
+        if instance.forbid and cand is local and (
+                plan is None or routing_cost(instance, routes)
+                > routing_cost(instance, [list(r) for r in cand.routes]) + 1e-9):
+            # the local search's routing gave no plan, or only a loosened one (tasks moved,
+            # most often to a robot more): it gets more slack at once, the cheapest plan kept
+            # (the other candidates are the GA's routings, dearer, and rarely collision-free
+            # where it is not)
+            retry = cand
+            break
     if instance.forbid and pool and (best is None or retry is not None):
         # no plan, or only one of a worse routing than the local search's (the early plan):
         # the best routing again with more slack, the cheaper plan kept
@@ -320,20 +329,29 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
 def _with_more_slack(inst: Instance, routes: Routes, stagger: int, rng: np.random.Generator,
                      book: PathBook, end: Deadline) -> Planned | None:
     """Forbid mode, when no candidate's paths could be made collision-free, or the local
-    search's routing gave no plan or one dearer than the GA's early plan: the routing
-    searched again with more departure slack (the staircase's W halved each time, down to one
-    robot a step), then planned, until a plan is collision-free or ``end`` comes. This is the
-    loop of LNS-PBS-style planners that hands what could not be settled back to the
-    sequencing: here all robots get the slack, since the local search has one staircase."""
+    search's routing gave no plan or only a loosened one: the routing searched again with
+    more departure slack (the staircase's W halved each time, rounded up, down to one robot a
+    step: 3, 2, 1), from its cut by the split within the new staircase where one exists, then
+    planned and loosened (:func:`mrta.paths.plans.loosened_solution`), until a plan comes or
+    ``end`` does. This is the loop of LNS-PBS-style planners that hands what could not be
+    settled back to the sequencing: here all robots get the slack, since the local search has
+    one staircase. The plan and the routing it was made from; the caller keeps the cheapest."""
     width = stagger if stagger > 0 else 2 * FORBID_STAGGER
     while width > 1 and not end.passed():
-        width //= 2
+        width = (width + 1) // 2  # 3, 2, 1
         search = LocalSearch(inst, stagger=width)
         until = end.part(RESLACK_SHARE)
-        routes = perturbed(search, [list(r) for r in routes], rng, until)
-        sol = planned_solution(inst, [list(r) for r in routes], "hga", book, deadline=end)
-        if sol is not None:
-            return _planned(sol, routes)
+        # the search starts within the new staircase: the routes cut again by the split, the
+        # longest first (from routes over it, the search can take longer than it has to find
+        # a routing within)
+        tour = [j for r in sorted(routes, key=lambda r: route_time(inst, r), reverse=True)
+                for j in r]
+        cut = optimal_split(inst, tour, width)
+        start = cut if not search.excess(cut) else routes
+        routes = perturbed(search, [list(r) for r in start], rng, until)
+        got = loosened_solution(inst, [list(r) for r in routes], "hga", book, deadline=end)
+        if got is not None:
+            return _planned(got[0], got[1], routes)
     return None
 
 

@@ -157,11 +157,11 @@ def check_budget(time_limit: float | None) -> float:
 
 
 # Under collisions.mode = "forbid" the routing leaves departure slack as hga's does (its option
-# ``stagger``, default 2 there): routes that end on the battery cannot wait for one another.
-# Where the paths still cannot be made collision-free, the slack is raised (W = 1) and the
-# routing searched again in the time left; the peers are the yardstick, so they get hga's
+# ``stagger``, default 3 there): routes that end on the battery cannot wait for one another.
+# Where the paths still cannot be made collision-free, the slack is raised (W = 2, then 1) and
+# the routing searched again in the time left; the peers are the yardstick, so they get hga's
 # treatment (mrta.heuristics.hga.FORBID_STAGGER, _with_more_slack).
-FORBID_SLACK = (2, 1)
+FORBID_SLACK = (3, 2, 1)
 
 
 def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,

@@ -231,3 +231,47 @@ def test_hga_gives_its_local_search_routing_more_slack_when_it_cannot_be_loosene
     # never dearer than the early plan it started from
     early = real_loosen(inst, loosened[0], "hga")
     assert early is not None and sol.objective <= early[0].objective + 1e-9
+
+
+def test_hga_gives_its_local_search_routing_more_slack_when_it_was_loosened(paper, monkeypatch):
+    """Under forbid, where the loosening made the local search's routing dearer (tasks moved,
+    most often to a robot more), that routing is also searched again with more departure
+    slack, and the cheapest plan of the three (early, loosened, more slack) is kept. The
+    loosening is stood in for by the real plan, whose routes are priced as if loosened; the
+    early plan is made to look dearer, so that only the loosening can send the routing back."""
+    from mrta.heuristics import hga
+
+    inst = forbidding(paper)
+    real_loosen, real_more, real_cost = (hga.loosened_solution, hga._with_more_slack,
+                                         hga.routing_cost)
+    loosened: list[list[list[int]]] = []
+    slack: list[list[list[int]]] = []
+    plans: list[float] = []
+    dearer: list[object] = []  # the stand-in's routes, priced 1000 more
+
+    def stand_in(inst_, routes, *args, **kwargs):
+        loosened.append([list(r) for r in routes])
+        got = real_loosen(inst_, routes, *args, **kwargs)
+        if got is not None and len(loosened) == 1:
+            got[0].objective = float(got[0].objective) + 1000.0  # the early plan: dearer
+        if got is not None and len(loosened) == 2:
+            plans.append(float(got[0].objective))
+            dearer.append(got[1])
+        return got
+
+    def priced(inst_, routes):
+        return real_cost(inst_, routes) + (1000.0 if any(routes is x for x in dearer) else 0.0)
+
+    def more_slack(inst_, routes, *args):
+        slack.append([list(r) for r in routes])
+        return real_more(inst_, routes, *args)
+
+    monkeypatch.setattr(hga, "loosened_solution", stand_in)
+    monkeypatch.setattr(hga, "routing_cost", priced)
+    monkeypatch.setattr(hga, "_with_more_slack", more_slack)
+    sol = hga.solve(inst, seed=1, generations=5)
+    assert len(loosened) >= 2 and plans  # the early plan, then the local search's, "loosened"
+    assert slack == [loosened[1]]
+    report = mrta.validate(inst, sol)
+    assert sol.status == mrta.Status.FEASIBLE and report.feasible and report.collisions == 0
+    assert sol.objective == pytest.approx(report.cost) and sol.objective <= plans[0] + 1e-9

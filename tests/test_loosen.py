@@ -10,9 +10,17 @@ import pytest
 
 import mrta
 from mrta.instance import instance_from_dict
-from mrta.paths.loosen import FIRST_SLACK, first_caps, loosen, stuck_robots, tighten
+from mrta.paths.loosen import (
+    FIRST_SLACK,
+    TURN_SHARE,
+    first_caps,
+    loosen,
+    stuck_robots,
+    tighten,
+    turned,
+)
 from mrta.paths.plans import loosened_solution, planned_solution
-from mrta.paths.routes import PathBook, nearest_neighbour_routes, route_time
+from mrta.paths.routes import PathBook, nearest_neighbour_routes, route_time, routing_cost
 from mrta.study.generate import generate_instance
 
 
@@ -103,3 +111,60 @@ def test_in_penalty_mode_the_one_attempt_has_the_whole_deadline(monkeypatch):
     got = loosened_solution(inst, [[1, 2], [3]], "test", deadline=deadline)
     assert got is not None and got[0].collisions > 0  # paid for, not forbidden
     assert seen == [deadline]
+
+
+def ring() -> mrta.Instance:
+    """A ring one cell wide with the depot on it and no waits (a route does not pass through
+    the depot, so from one side of it to the other a robot goes round): route [1, 2] has no
+    slack and leaves to the left at step 1, onto the cell where route [3] serves; either way
+    round, [3] meets it head on. Driven the other way, [1, 2] is on the right until [3] is
+    back."""
+    data = {
+        "name": "ring",
+        "grid": {"width": 7, "height": 3, "connectivity": 4,
+                 "rows": [".......", ".@@@@@.", "......."]},
+        "depot": {"cell": [0, 3]},
+        "tasks": {"cells": [[0, 1], [0, 5], [0, 2]], "service_time": 1},
+        "robots": {"count": 2, "battery": 100, "fixed_cost": 10, "distance_cost": 1},
+        "motion": {"allow_wait": False},
+        "collisions": {"conflicts": ["vertex", "swap"], "mode": "forbid"},
+    }
+    inst = instance_from_dict(data)
+    return dataclasses.replace(inst, battery=route_time(inst, [1, 2]))
+
+
+def test_a_stuck_route_driven_the_other_way_settles_at_the_routing_cost():
+    inst = ring()
+    routes = [[1, 2], [3]]
+    book = PathBook(inst)
+    assert planned_solution(inst, routes, "test") is None
+    assert stuck_robots(inst, routes, [book.path(r) for r in routes]) == [0]
+    got = loosened_solution(inst, routes, "test", book)
+    assert got is not None
+    sol, served = got
+    report = mrta.validate(inst, sol)
+    assert report.feasible and report.collisions == 0, report.violations
+    # turned before anything is loosened (that would move task 1 to [3]): same cost, no
+    # task moved
+    assert served == [[2, 1], [3]]
+    assert sol.objective == pytest.approx(report.cost) == routing_cost(inst, routes)
+
+
+def test_routes_are_turned_only_where_few_robots_are_stuck_and_once():
+    routes = [[1, 2], [3, 4], [5], *([6 + k] for k in range(17))]  # 20 robots
+    few = max(1, int(TURN_SHARE * len(routes)))
+    assert turned(routes, [0, 2], set()) == [0]  # a route of one task is not turned
+    assert turned(routes, [0, 1], {(2, 1)}) == [1]  # [1, 2] was turned before
+    assert turned(routes, list(range(few + 1)), set()) == []  # too many stuck: loosen them
+
+
+def test_the_loosening_gives_up_where_it_would_add_too_many_robots(monkeypatch):
+    """Past MAX_GROWTH more robots than the routing had, the routing needs more slack than
+    moving tasks can give: None, for the caller to route again."""
+    import mrta.paths.plans as plans
+
+    inst = dead_end(robots=3)
+    monkeypatch.setattr(plans, "MAX_GROWTH", -0.5)  # no robot more allowed for two routes
+    last: list[list[list[int]]] = []
+    assert plans.loosened_solution(inst, [[1, 2], [3]], "test", last=last) is None
+    assert last == []  # given up, not out of time: nothing for the caller to go on with

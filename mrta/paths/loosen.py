@@ -13,12 +13,26 @@ then re-plan); here the hand-back is per robot:
    :data:`FIRST_SLACK` steps, or its route's time where that is more), and a stuck one's
    is lowered to leave it :data:`FIRST_SLACK` steps of slack and twice what it had
    (:func:`tighten`);
-3. :func:`loosen`: a stuck route gives up tasks until it is within its battery, each time
+3. :func:`turned`: where few robots are stuck (a tenth of them at most), each stuck route
+   not yet turned is driven the other way (the same tasks, time and cost; it leaves and
+   comes back through other cells of the depot's neighbourhood), and planned again from 1;
+   the loosening only where that did not settle them;
+4. :func:`loosen`: a stuck route gives up tasks until it is within its battery, each time
    the one whose move costs the fewest moves net; each goes to its cheapest position in a
    route that stays within its own battery, or, where none can take it, to a robot more
    while the fleet has one;
-4. again from 1, until the plan is collision-free, no stuck robot can be loosened, or the
+5. again from 1, until the plan is collision-free, no stuck robot can be loosened, the
+   loosening would take the fleet past :data:`MAX_GROWTH` more robots than the routing
+   had (then the routing needs more departure slack than moving tasks can give), or the
    deadline comes.
+
+Measured (hga, seed 1, 60 s; warehouse-10-20-10-2-1 at 400 tasks): the local search's
+routing of 25 robots had one robot stuck; the loosening gave it a robot more (26 or 27
+robots, 15008 to 15692 in five runs); turned, it settled in one run of three (25 robots,
+14440). On warehouse-20-40-10-2-2 with 1000 tasks and generate seed 2 (depot in a two-cell
+corridor, 120 s), 19 of the pyvrp relaxation's 30 robots were stuck, and the loosening of the
+GA's routing went from 37 robots to 51 in 44 s (hga's early plan, 56072), or ran to the limit
+with no plan; routed with the staircase W = 1, 3 of 36 robots were left stuck.
 
 Tried and left out: searching the loosened routes again by hga's iterated local search, each
 robot within its own battery (LNS-PBS's re-sequencing). The search empties the robots whose
@@ -46,6 +60,8 @@ from mrta.instance import Instance
 from mrta.paths.routes import Routes, route_time
 
 FIRST_SLACK = 4  # steps of slack a robot gets when it is first stuck in a collision
+MAX_GROWTH = 0.2  # the loosening gives up past this share of robots more than the routing's
+TURN_SHARE = 0.1  # routes are turned where at most this share of the robots is stuck
 
 
 def stuck_robots(inst: Instance, routes: Sequence[Sequence[int]],
@@ -57,6 +73,17 @@ def stuck_robots(inst: Instance, routes: Sequence[Sequence[int]],
     slack = [inst.battery - route_time(inst, r) for r in routes]
     return sorted({min(c.robots, key=lambda k: (len(routes[k]) < 2, slack[k], k))
                    for c in found})
+
+
+def turned(routes: Sequence[Sequence[int]], stuck: Sequence[int],
+           done: set[tuple[int, ...]]) -> list[int]:
+    """The stuck robots whose routes are to be driven the other way (step 3 of the module
+    doc): where at most :data:`TURN_SHARE` of the robots (one at least) are stuck, those of
+    them with two tasks or more whose route, either way, is not in ``done``; else none."""
+    if len(stuck) > max(1, int(TURN_SHARE * len(routes))):
+        return []
+    return [k for k in stuck if len(routes[k]) > 1 and tuple(routes[k]) not in done
+            and tuple(routes[k][::-1]) not in done]
 
 
 def first_caps(inst: Instance, routes: Sequence[Sequence[int]]) -> list[int]:

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from mrta.clock import NEVER, Deadline, now
 from mrta.instance import Instance
 from mrta.paths.free import settle
-from mrta.paths.loosen import first_caps, loosen, stuck_robots, tighten
+from mrta.paths.loosen import MAX_GROWTH, first_caps, loosen, stuck_robots, tighten, turned
 from mrta.paths.planner import plan_all, total_collisions
 from mrta.paths.routes import PathBook, Routes
 from mrta.paths.stagger import stagger
@@ -44,7 +44,10 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
     or :data:`FIRST_SHARE` of what the first took, where that is more; it starts from the
     previous attempt's paths of the routes that loosening left as they were (a re-planning,
     not a new one). ``last``, if given, ends holding the routes of the last attempt, for a
-    caller that goes on loosening them later.
+    caller that goes on loosening them later. Where few robots are stuck, their routes are
+    first driven the other way (:func:`mrta.paths.loosen.turned`); where the loosening would
+    add more than :data:`mrta.paths.loosen.MAX_GROWTH` of the robots, it gives up (None), so
+    that the caller can route again with more departure slack.
 
     Measured on mrta-bench's random-32-32-20-400t-wait-forbid (hga, 30 s, seed 1): planning
     every attempt afresh, each in a quarter of the time left, the attempts fell to 0.1 s, too
@@ -57,6 +60,8 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
     caps = first_caps(inst, current)
     kept: dict[tuple[int, ...], list[int]] = {}  # a route's paths from the last attempt
     first = 0.0  # seconds the first attempt took
+    driven: set[tuple[int, ...]] = set()  # routes already driven the other way
+    most = int(len(current) * (1 + MAX_GROWTH)) + 1  # robots the loosening may come to
     while True:
         started = now()
         # in penalty mode there is one attempt, and it has the whole deadline
@@ -72,10 +77,18 @@ def loosened_solution(inst: Instance, routes: Sequence[Sequence[int]], method: s
         first = first or now() - started
         kept = {tuple(r): p for r, p in zip(current, paths, strict=True)}
         stuck = stuck_robots(inst, current, paths)
+        turn = turned(current, stuck, driven)
+        if turn:  # few stuck: their routes driven the other way first, at no cost
+            for k in turn:
+                current[k] = current[k][::-1]
+                driven.add(tuple(current[k]))
+            continue
         tighten(inst, current, caps, stuck)
         loosened = loosen(inst, current, caps, stuck)
-        if loosened is None:
-            return None
+        if loosened is None or len(loosened[0]) > most:
+            if last is not None:
+                last[:] = []  # given up, not out of time: nothing to go on with
+            return None  # no route can be loosened, or the routing needs more slack
         current, caps = loosened
 
 
