@@ -35,7 +35,7 @@ from mrta.instance import Instance
 from mrta.paths.costs import IntegerCosts, absent_arcs, arc_lengths, integer_costs
 from mrta.paths.planner import total_collisions
 from mrta.paths.plans import loosened_solution
-from mrta.paths.routes import PathBook, staircase
+from mrta.paths.routes import PathBook, routing_cost, staircase
 from mrta.progress import OnProgress, Progress
 from mrta.solution import Route, Solution, Status
 from mrta.validate import certify
@@ -179,6 +179,7 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
         return _route_and_plan(instance, method, seed, budget, on_progress, search, 0)
     tried: list[str] = []
     sol: Solution | None = None
+    best: Solution | None = None
     for width in FORBID_SLACK:
         left = budget.deadline.left()
         if left <= 0:
@@ -187,8 +188,16 @@ def solve_relaxation(instance: Instance, *, method: str, needs: str, seed: int,
         sol = _route_and_plan(instance, method, seed, Budget.starting_now(left), on_progress,
                               search, width)
         tried.append(f"W = {width}")
-        if sol.status.has_solution or sol.stats.get("routing_cost") is None:
-            break
+        if sol.status.has_solution and (best is None or float(sol.objective or 0)
+                                        < float(best.objective or 0) - 1e-9):
+            best = sol
+        if sol.stats.get("routing_cost") is None:
+            break  # no routing in the time left
+        if sol.status.has_solution and not sol.stats.get("loosened_cost"):
+            break  # collision-free as routed: more slack would only cost
+        # no plan, or one the loosening made dearer (a robot more, most often): more slack,
+        # the cheapest plan kept, as hga does
+    sol = best or sol
     if sol is None:
         return Solution(instance.name, method, Status.NO_SOLUTION, seed=seed,
                         runtime_s=budget.elapsed(),
@@ -242,6 +251,7 @@ def _route_and_plan(instance: Instance, method: str, seed: int, budget: Budget,
         # routes changed, and robots added
         stats["loosened"] = (sum(a != b for a, b in zip(kept, routes, strict=False))
                              + len(kept) - len(routes))
+        stats["loosened_cost"] = routing_cost(instance, kept) - routing_cost(instance, routes)
         legs = [book.path(r) for r in kept]
     sol.seed = seed
     replanned = sum(list(r.path) != q for r, q in zip(sol.routes, legs, strict=True))
