@@ -79,6 +79,11 @@ RESERVE_WEIGHT = 2.0
 # runs with the turning of mrta.paths.loosen, against 14916-15032 at W = 2; at W = 4 and W = 8
 # the routings (25 and 24 robots, 14414 and 13934) were loosened into 29 and 28 robots.
 FORBID_STAGGER = 3
+# ... but the GA, whose best routing is made collision-free at once as the first plan, keeps
+# W = 2: at W = 3 that plan needed loosening at 1000 tasks (warehouse-20-40-10-2-2, seed 1),
+# 21 s of the local search's 54 (python benchmarks/forbid.py at ed35172: hga 26652, its first
+# plan at 7.0 s), where at W = 2 it most often came in 1 s as routed.
+FORBID_EARLY_STAGGER = 2
 # Where the local search's routing gives no plan, or only a loosened one (a robot more, most
 # often), it is searched again with more slack, W = 3, 2, 1, each for this share of the time
 # left: at 0.25, 5 s at 400 tasks, too short to come back within the new staircase.
@@ -211,10 +216,16 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     budget = Budget.starting_now(time_limit)
     if stagger is None:
         stagger = FORBID_STAGGER if instance.forbid else 0
+        early_stagger = FORBID_EARLY_STAGGER if instance.forbid else 0
+    else:
+        early_stagger = stagger  # the caller's, for the GA and the local search alike
     capped = params is not None or "generations" in overrides
     params = with_overrides(params or hga_params(), overrides)
     rng = np.random.default_rng(seed)
-    evaluate = HybridEvaluator(instance, rng, reserve, stagger)
+    evaluate = HybridEvaluator(instance, rng, reserve, early_stagger)
+    # the local search's own staircase, where it differs from the GA's (forbid's default)
+    polish = (evaluate if stagger == early_stagger
+              else HybridEvaluator(instance, rng, reserve, stagger))
     if stop is None and time_limit is None:
         stop = MaxGenerations(params.generations) | NoImprovement(25)
     elif stop is None:
@@ -248,14 +259,14 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
 
         def better(routes: Routes) -> None:  # a step of the history and of the progress
             step[0] += 1
-            x = evaluate.individual(routes)
+            x = polish.individual(routes)
             result.history.append((x.fitness, x.fitness))  # one routing: its mean is itself
             if report is not None:
                 report(step[0], x)
 
-        routes = perturbed(evaluate.improve, [list(r) for r in result.best.routes], rng,
+        routes = perturbed(polish.improve, [list(r) for r in result.best.routes], rng,
                            deadline, ils_patience, better)
-        local = evaluate.individual(routes)
+        local = polish.individual(routes)
     # the candidates by fitness, the local search's routing first: its collisions along the
     # shortest legs, all robots leaving at once, say little of those left after the planner
     pool = sorted({x.routes: x for x in found if x.feasible}.values(),
