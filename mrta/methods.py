@@ -369,7 +369,8 @@ register(Method(
              Option("stagger", int, None, "robots per step of departure slack the routing "
                     "leaves (the k-th longest route ends ceil(k / W) steps before the battery; "
                     "0: off): fewer collisions where waits are allowed, dearer routes "
-                    "(default 0, and 3 under collisions.mode = 'forbid')",
+                    "(default 0; under collisions.mode = 'forbid' 3, and 2 for the GA, whose best "
+                    "routing is the first plan)",
                     non_negative, metavar="W"),
              Option("candidates", int, 5, "best routings given collision-aware paths at the "
                     "end", positive, metavar="C"))))

@@ -28,8 +28,8 @@ then re-plan); here the hand-back is per robot:
 
 Measured (hga, seed 1, 60 s; warehouse-10-20-10-2-1 at 400 tasks): the local search's
 routing of 25 robots had one robot stuck; the loosening gave it a robot more (26 or 27
-robots, 15008 to 15692 in five runs); turned, it settled in one run of three (25 robots,
-14440). On warehouse-20-40-10-2-2 with 1000 tasks and generate seed 2 (depot in a two-cell
+robots; five runs ended at 15008 to 15692); turned, it settled in one run of three (25
+robots, 14440). On warehouse-20-40-10-2-2 with 1000 tasks and generate seed 2 (depot in a two-cell
 corridor, 120 s), 19 of the pyvrp relaxation's 30 robots were stuck, and the loosening of the
 GA's routing went from 37 robots to 51 in 44 s (hga's early plan, 56072), or ran to the limit
 with no plan; routed with the staircase W = 1, 3 of 36 robots were left stuck.
