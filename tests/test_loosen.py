@@ -24,31 +24,35 @@ from mrta.paths.routes import PathBook, nearest_neighbour_routes, route_time, ro
 from mrta.study.generate import generate_instance
 
 
+def seven_wide(name: str, rows: list[str], depot: list[int], tasks: list[list[int]],
+               robots: int, battery: int, wait: bool, conflicts: list[str]) -> mrta.Instance:
+    """A forbid-mode instance on a grid seven cells wide, service 1, fixed cost 10, a move 1."""
+    return instance_from_dict({
+        "name": name,
+        "grid": {"width": 7, "height": len(rows), "connectivity": 4, "rows": rows},
+        "depot": {"cell": depot},
+        "tasks": {"cells": tasks, "service_time": 1},
+        "robots": {"count": robots, "battery": battery, "fixed_cost": 10, "distance_cost": 1},
+        "motion": {"allow_wait": wait},
+        "collisions": {"conflicts": conflicts, "mode": "forbid"},
+    })
+
+
 def dead_end(battery: int | None = None, robots: int = 3) -> mrta.Instance:
     """A depot with one way out, (1, 1), which the routes [[1, 2], [3]] both take at step 1
     and again on their way back, one step apart; the battery (by default) exactly the time of
     the first, so it cannot wait, and the second's one step of slack does not clear both."""
-    data = {
-        "name": "dead-end",
-        "grid": {"width": 7, "height": 3, "connectivity": 4,
-                 "rows": ["@......", ".......", "@......"]},
-        "depot": {"cell": [1, 0]},
-        "tasks": {"cells": [[1, 2], [0, 6], [2, 6]], "service_time": 1},
-        "robots": {"count": robots, "battery": battery or 100, "fixed_cost": 10,
-                   "distance_cost": 1},
-        "motion": {"allow_wait": True},
-        "collisions": {"conflicts": ["vertex"], "mode": "forbid"},
-    }
-    inst = instance_from_dict(data)
+    inst = seven_wide("dead-end", ["@......", ".......", "@......"], [1, 0],
+                      [[1, 2], [0, 6], [2, 6]], robots, battery or 100, wait=True,
+                      conflicts=["vertex"])
     if battery is None:
         inst = dataclasses.replace(inst, battery=route_time(inst, [1, 2]))
     return inst
 
 
-def test_two_routes_without_slack_through_one_exit_are_stuck_and_loosening_settles_them():
-    inst = dead_end()
-    routes = [[1, 2], [3]]
-    assert route_time(inst, [1, 2]) == inst.battery == route_time(inst, [3]) + 1
+def settled_with_robot_0_stuck(inst: mrta.Instance, routes: list[list[int]]) -> tuple:
+    """``routes`` keep a collision as planned, robot 0 is the stuck one, and
+    loosened_solution settles them: (plan, the routes it serves, the validator's report)."""
     assert planned_solution(inst, routes, "test") is None
     book = PathBook(inst)
     assert stuck_robots(inst, routes, [book.path(r) for r in routes]) == [0]
@@ -57,6 +61,14 @@ def test_two_routes_without_slack_through_one_exit_are_stuck_and_loosening_settl
     sol, served = got
     report = mrta.validate(inst, sol)
     assert report.feasible and report.collisions == 0, report.violations
+    return sol, served, report
+
+
+def test_two_routes_without_slack_through_one_exit_are_stuck_and_loosening_settles_them():
+    inst = dead_end()
+    routes = [[1, 2], [3]]
+    assert route_time(inst, [1, 2]) == inst.battery == route_time(inst, [3]) + 1
+    _, served, _ = settled_with_robot_0_stuck(inst, routes)
     assert sorted(j for r in served for j in r) == [1, 2, 3] and len(served) == 3
     assert served[1] == [3]  # the route that was not stuck is kept as it was
 
@@ -119,31 +131,16 @@ def ring() -> mrta.Instance:
     slack and leaves to the left at step 1, onto the cell where route [3] serves; either way
     round, [3] meets it head on. Driven the other way, [1, 2] is on the right until [3] is
     back."""
-    data = {
-        "name": "ring",
-        "grid": {"width": 7, "height": 3, "connectivity": 4,
-                 "rows": [".......", ".@@@@@.", "......."]},
-        "depot": {"cell": [0, 3]},
-        "tasks": {"cells": [[0, 1], [0, 5], [0, 2]], "service_time": 1},
-        "robots": {"count": 2, "battery": 100, "fixed_cost": 10, "distance_cost": 1},
-        "motion": {"allow_wait": False},
-        "collisions": {"conflicts": ["vertex", "swap"], "mode": "forbid"},
-    }
-    inst = instance_from_dict(data)
+    inst = seven_wide("ring", [".......", ".@@@@@.", "......."], [0, 3],
+                      [[0, 1], [0, 5], [0, 2]], 2, 100, wait=False,
+                      conflicts=["vertex", "swap"])
     return dataclasses.replace(inst, battery=route_time(inst, [1, 2]))
 
 
 def test_a_stuck_route_driven_the_other_way_settles_at_the_routing_cost():
     inst = ring()
     routes = [[1, 2], [3]]
-    book = PathBook(inst)
-    assert planned_solution(inst, routes, "test") is None
-    assert stuck_robots(inst, routes, [book.path(r) for r in routes]) == [0]
-    got = loosened_solution(inst, routes, "test", book)
-    assert got is not None
-    sol, served = got
-    report = mrta.validate(inst, sol)
-    assert report.feasible and report.collisions == 0, report.violations
+    sol, served, report = settled_with_robot_0_stuck(inst, routes)
     # turned before anything is loosened (that would move task 1 to [3]): same cost, no
     # task moved
     assert served == [[2, 1], [3]]
