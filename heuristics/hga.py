@@ -28,7 +28,6 @@ collision-aware path planning.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -282,7 +281,7 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
     best = early
     last = 0.0  # seconds the previous candidate's planning took
     planned = 0
-    retry: Individual | None = None  # the local search's, where it gave no plan or a dearer one
+    retry: Individual | None = None  # the local search's, where it gave no plan or a loosened one
     # the paths must end in time too: the planner stops re-planning at this deadline, leaving
     # a little of the budget for checking the plan
     end = budget.share(PLANNING_END)
@@ -299,12 +298,11 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             plan = planned_solution(instance, routes, "hga", book, deadline=end)
         planned += cand.collisions > 0  # the planner runs where the shortest legs collide
         last = now() - started
-        cost = math.inf if plan is None else float(plan.objective or 0)
-        if plan is not None and (best is None or cost < best[0] - 1e-9):
+        if plan is not None and (best is None or float(plan.objective or 0) < best[0] - 1e-9):
             best = _planned(plan, routes, cand.routes)
             if instance.forbid and on_progress is not None:
                 # the first plan of this mode: its paths, not its legs, are collision-free
-                on_progress(Progress(result.generations, cost, robots=plan.robots_used,
+                on_progress(Progress(result.generations, best[0], robots=plan.robots_used,
                                      collisions=0, plan=_plan_of(plan)))
         if instance.forbid and cand is local and (
                 plan is None or routing_cost(instance, routes)
@@ -316,8 +314,8 @@ def solve(instance: Instance, *, seed: int, time_limit: float | None = None,
             retry = cand
             break
     if instance.forbid and pool and (best is None or retry is not None):
-        # no plan, or only one of a worse routing than the local search's (the early plan):
-        # the best routing again with more slack, the cheaper plan kept
+        # no plan at all, or the local search's routing gave none or only a loosened one: that
+        # routing (else the best candidate) again with more slack, the cheapest plan kept
         start = retry if retry is not None else pool[0]
         more = _with_more_slack(instance, [list(r) for r in start.routes], stagger, rng, book,
                                 end)

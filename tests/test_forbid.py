@@ -199,6 +199,19 @@ def test_the_heuristics_under_forbid_return_a_collision_free_plan_or_none(name, 
             assert best == float("inf")
 
 
+def more_slack_calls(hga, monkeypatch) -> list[list[list[int]]]:
+    """The routings hga's _with_more_slack is called with, recorded as it runs."""
+    real_more = hga._with_more_slack
+    calls: list[list[list[int]]] = []
+
+    def more_slack(inst_, routes, *args):
+        calls.append([list(r) for r in routes])
+        return real_more(inst_, routes, *args)
+
+    monkeypatch.setattr(hga, "_with_more_slack", more_slack)
+    return calls
+
+
 def test_hga_gives_its_local_search_routing_more_slack_when_it_cannot_be_loosened(
         paper, monkeypatch):
     """Under forbid, hga's early plan (the GA's best made collision-free at once) is not the
@@ -208,20 +221,15 @@ def test_hga_gives_its_local_search_routing_more_slack_when_it_cannot_be_loosene
     from mrta.heuristics import hga
 
     inst = forbidding(paper)
-    real_loosen, real_more = hga.loosened_solution, hga._with_more_slack
+    real_loosen = hga.loosened_solution
     loosened: list[list[list[int]]] = []
-    slack: list[list[list[int]]] = []
+    slack = more_slack_calls(hga, monkeypatch)
 
     def loosen_once(inst_, routes, *args, **kwargs):  # the early plan only; then no plan
         loosened.append([list(r) for r in routes])
         return real_loosen(inst_, routes, *args, **kwargs) if len(loosened) == 1 else None
 
-    def more_slack(inst_, routes, *args):
-        slack.append([list(r) for r in routes])
-        return real_more(inst_, routes, *args)
-
     monkeypatch.setattr(hga, "loosened_solution", loosen_once)
-    monkeypatch.setattr(hga, "_with_more_slack", more_slack)
     sol = hga.solve(inst, seed=1, generations=5)
     assert len(loosened) >= 2  # the early plan, then the local search's routing
     assert slack == [loosened[1]]  # that routing, given more slack
@@ -242,10 +250,9 @@ def test_hga_gives_its_local_search_routing_more_slack_when_it_was_loosened(pape
     from mrta.heuristics import hga
 
     inst = forbidding(paper)
-    real_loosen, real_more, real_cost = (hga.loosened_solution, hga._with_more_slack,
-                                         hga.routing_cost)
+    real_loosen, real_cost = hga.loosened_solution, hga.routing_cost
     loosened: list[list[list[int]]] = []
-    slack: list[list[list[int]]] = []
+    slack = more_slack_calls(hga, monkeypatch)
     plans: list[float] = []
     dearer: list[object] = []  # the stand-in's routes, priced 1000 more
 
@@ -262,13 +269,8 @@ def test_hga_gives_its_local_search_routing_more_slack_when_it_was_loosened(pape
     def priced(inst_, routes):
         return real_cost(inst_, routes) + (1000.0 if any(routes is x for x in dearer) else 0.0)
 
-    def more_slack(inst_, routes, *args):
-        slack.append([list(r) for r in routes])
-        return real_more(inst_, routes, *args)
-
     monkeypatch.setattr(hga, "loosened_solution", stand_in)
     monkeypatch.setattr(hga, "routing_cost", priced)
-    monkeypatch.setattr(hga, "_with_more_slack", more_slack)
     sol = hga.solve(inst, seed=1, generations=5)
     assert len(loosened) >= 2 and plans  # the early plan, then the local search's, "loosened"
     assert slack == [loosened[1]]
